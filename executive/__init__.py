@@ -1,0 +1,1 @@
+"""The executive: missions, statechart compiler, runner, observers, CLI."""
