@@ -27,9 +27,21 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from hardware.errors import HardwareError
+from hardware.errors import HardwareError, LimitViolation
 
 FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "CameraFrame",
+    "CameraIntrinsics",
+    "FloatArray",
+    "HardwareError",
+    "LimitViolation",
+    "MotionStatus",
+    "Robot",
+    "RobotState",
+    "SafetyLimits",
+]
 
 
 class MotionStatus(enum.Enum):
@@ -40,10 +52,6 @@ class MotionStatus(enum.Enum):
     DONE = "done"  #: the last command reached its target
     STOPPED = "stopped"  #: the last command was ended by ``stop()`` or a contact trigger
     PROTECTIVE_STOP = "protective_stop"  #: a safety limit stopped the robot
-
-
-class LimitViolation(HardwareError):
-    """A command was refused because it breaks a safety limit (nothing moved)."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,265 @@
+"""Backend-neutral motion engine: validates commands against the limits and turns them into a
+joint setpoint at any requested time (pinocchio IK for Cartesian motions).
+
+Both the kinematic mock and the PyBullet cell own one :class:`MotionEngine` and call
+:meth:`MotionEngine.advance` once per control tick; the cell tracks the setpoint with its joint
+controllers, the mock takes it as the measured state. Force guards and protective stops are
+decided by the backend (it has the measurements) and reported back with
+:meth:`MotionEngine.guard_stop` and :meth:`MotionEngine.protective_stop`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hardware import limits as lim
+from hardware.errors import LimitViolation, UnreachableError
+from hardware.interface import MotionStatus, SafetyLimits
+from hardware.kinematics import Ur5Kinematics
+from hardware.trajectory import Brake, JointPath, LinearPath, Trapezoid, TwistRamp, integrate_twist
+from hardware.transforms import FloatArray
+
+_SAMPLE_STEP_M = 0.005
+_MAX_SAMPLES = 60
+_MAX_JOINT_JUMP_RAD = 0.35
+
+
+@dataclass
+class _Segment:
+    kind: str  # "linear" | "joint" | "velocity"
+    t0_s: float
+    profile: Trapezoid | Brake | None = None
+    path: LinearPath | JointPath | None = None
+    ramp: TwistRamp | None = None
+    braking: bool = False
+    stop_status: MotionStatus = MotionStatus.STOPPED
+
+
+class MotionEngine:
+    """Turns non-blocking motion commands into joint setpoints.
+
+    Args:
+        kinematics: UR5 model with the TCP offset of the tool.
+        limits: safety limits checked on every command.
+        q0_rad: initial joint angles, rad, shape (6,).
+    """
+
+    def __init__(self, kinematics: Ur5Kinematics, limits: SafetyLimits, q0_rad: FloatArray):
+        self.kin = kinematics
+        self.limits = limits
+        self.time_s = 0.0
+        self.q_cmd = np.asarray(q0_rad, float).copy()
+        self.tcp_cmd = kinematics.tcp2base(self.q_cmd)
+        self.twist_cmd = np.zeros(6)
+        self.status = MotionStatus.IDLE
+        self.protective_stop_latched = False
+        self.stop_reason: str | None = None
+        self.guard_force_n: float | None = None
+        self._seg: _Segment | None = None
+        self._lin_per_rad_m = limits.max_tcp_speed_mps / limits.max_tcp_angular_speed_radps
+
+    # ------------------------------------------------------------------ commands
+    def _refuse_if_latched(self) -> None:
+        if self.protective_stop_latched:
+            raise LimitViolation(
+                "expected no latched protective stop before a new motion command, but one is "
+                f"latched ({self.stop_reason}); call reset_protective_stop() first"
+            )
+
+    def move_linear(
+        self, tcp2base: FloatArray, speed_mps: float, accel_mps2: float,
+        stop_on_force_n: float | None = None,
+    ) -> None:
+        """Validate and start a straight TCP move (see ``Robot.move_linear``)."""
+        self._refuse_if_latched()
+        goal = lim.check_pose_matrix(tcp2base)
+        lim.check_tcp_speed(self.limits, speed_mps, accel_mps2)
+        lim.check_workspace(self.limits, goal[:3, 3])
+        self._check_guard(stop_on_force_n)
+        path = LinearPath(self.tcp_cmd, goal, self._lin_per_rad_m)
+        self._validate_linear(path, speed_mps)
+        self._start(_Segment("linear", self.time_s, Trapezoid(path.length, speed_mps, accel_mps2),
+                             path), stop_on_force_n)
+
+    def move_joints(self, q_rad: FloatArray, speed_radps: float, accel_radps2: float) -> None:
+        """Validate and start a joint-space move (see ``Robot.move_joints``)."""
+        self._refuse_if_latched()
+        lim.check_joint_target(q_rad, self.kin.q_min_rad, self.kin.q_max_rad)
+        lim.check_joint_speed(self.limits, speed_radps, accel_radps2)
+        q1 = np.asarray(q_rad, float)
+        lim.check_workspace(self.limits, self.kin.tcp2base(q1)[:3, 3], "final TCP position")
+        path = JointPath(self.q_cmd, q1)
+        self._start(_Segment("joint", self.time_s, Trapezoid(path.length, speed_radps,
+                                                              accel_radps2), path), None)
+
+    def move_velocity(
+        self, twist_base: FloatArray, accel_mps2: float, stop_on_force_n: float | None = None
+    ) -> None:
+        """Validate and start a Cartesian velocity motion (see ``Robot.move_velocity``)."""
+        self._refuse_if_latched()
+        lim.check_twist(self.limits, twist_base, accel_mps2)
+        self._check_guard(stop_on_force_n)
+        ramp = TwistRamp(self.twist_cmd.copy(), np.asarray(twist_base, float).copy(), accel_mps2,
+                         accel_mps2 / self._lin_per_rad_m)
+        self._start(_Segment("velocity", self.time_s, ramp=ramp), stop_on_force_n)
+
+    def stop(self, decel_mps2: float | None = None) -> None:
+        """Brake the running motion along its path; STOPPED once at rest. Idempotent."""
+        if decel_mps2 is not None and (not np.isfinite(decel_mps2) or decel_mps2 <= 0):
+            raise LimitViolation(f"decel_mps2 must be > 0 m/s^2 or None, got {decel_mps2!r}")
+        decel = self.limits.max_tcp_accel_mps2 if decel_mps2 is None else decel_mps2
+        self._brake(self.time_s, decel, MotionStatus.STOPPED)
+
+    def guard_stop(self, at_time_s: float, force_n: float) -> None:
+        """Backend report: the force guard fired at ``at_time_s`` with |F| = ``force_n``.
+        The motion brakes at the maximum deceleration and ends as STOPPED."""
+        self.stop_reason = f"force guard: |F|={force_n:.1f} N > {self.guard_force_n:.1f} N"
+        self.guard_force_n = None
+        self._brake(at_time_s, self.limits.max_tcp_accel_mps2, MotionStatus.STOPPED)
+
+    def protective_stop(self, reason: str) -> None:
+        """Latch a protective stop: the setpoint freezes where it is now."""
+        self.protective_stop_latched = True
+        self.stop_reason = reason
+        self.guard_force_n = None
+        self._seg = None
+        self.twist_cmd = np.zeros(6)
+        self.status = MotionStatus.PROTECTIVE_STOP
+
+    def reset_protective_stop(self) -> None:
+        """Clear the latch; the robot stays where it is, status becomes STOPPED."""
+        if self.protective_stop_latched:
+            self.protective_stop_latched = False
+            self.status = MotionStatus.STOPPED
+
+    def hold_at(self, q_rad: FloatArray) -> None:
+        """Reset the setpoint to ``q_rad`` (e.g. the measured joints after a protective stop)."""
+        self.q_cmd = np.asarray(q_rad, float).copy()
+        self.tcp_cmd = self.kin.tcp2base(self.q_cmd)
+
+    # ------------------------------------------------------------------ time
+    def advance(self, t_s: float) -> FloatArray:
+        """Move the setpoint to absolute time ``t_s`` (>= last) and return ``q_cmd`` (6,)."""
+        dt = t_s - self.time_s
+        self.time_s = t_s
+        seg = self._seg
+        if seg is None:
+            self.twist_cmd = np.zeros(6)
+            return self.q_cmd
+        if seg.kind == "velocity":
+            self._advance_velocity(seg, dt)
+        else:
+            self._advance_path(seg)
+        return self.q_cmd
+
+    def _advance_path(self, seg: _Segment) -> None:
+        assert seg.profile is not None and seg.path is not None
+        local_t = self.time_s - seg.t0_s
+        s, v = seg.profile.sample(local_t)
+        length = seg.path.length
+        u = s / length if length > 0 else 1.0
+        if isinstance(seg.path, LinearPath):
+            pose = seg.path.pose(u)
+            try:
+                self.q_cmd = self.kin.ik(pose, self.q_cmd).q_rad
+            except UnreachableError as exc:
+                self.protective_stop(f"IK failed on the commanded path: {exc}")
+                return
+            self.tcp_cmd = pose
+            self.twist_cmd = seg.path.twist(v / length if length > 0 else 0.0)
+        else:
+            self.q_cmd = seg.path.q(u)
+            self.tcp_cmd = self.kin.tcp2base(self.q_cmd)
+            qd = (seg.path.q1 - seg.path.q0) * (v / length if length > 0 else 0.0)
+            self.twist_cmd = self.kin.jacobian_tcp(self.q_cmd) @ qd
+        if local_t >= seg.profile.duration_s:
+            self._finish(MotionStatus.STOPPED if seg.braking else MotionStatus.DONE)
+
+    def _advance_velocity(self, seg: _Segment, dt: float) -> None:
+        assert seg.ramp is not None
+        local_t = self.time_s - seg.t0_s
+        twist = seg.ramp.sample(local_t - 0.5 * dt)
+        pose = integrate_twist(self.tcp_cmd, twist, dt)
+        msg = lim.workspace_violation(self.limits, pose[:3, 3], "velocity motion TCP")
+        if msg:
+            self.protective_stop(msg)
+            return
+        try:
+            q = self.kin.ik(pose, self.q_cmd).q_rad
+        except UnreachableError as exc:
+            self.protective_stop(f"IK failed during velocity motion: {exc}")
+            return
+        if dt > 0:
+            msg = lim.joint_rates_violation(self.limits, (q - self.q_cmd) / dt, "velocity motion")
+            if msg:
+                self.protective_stop(msg)
+                return
+        self.q_cmd, self.tcp_cmd = q, pose
+        self.twist_cmd = seg.ramp.sample(local_t)
+        if seg.braking and local_t >= seg.ramp.duration_s:
+            self._finish(seg.stop_status)
+
+    # ------------------------------------------------------------------ helpers
+    def _check_guard(self, stop_on_force_n: float | None) -> None:
+        if stop_on_force_n is not None and not 0 < stop_on_force_n < self.limits.max_force_n:
+            raise LimitViolation(
+                f"stop_on_force_n must be in (0, max_force_n={self.limits.max_force_n:.1f}) N, "
+                f"got {stop_on_force_n!r}"
+            )
+
+    def _start(self, seg: _Segment, guard: float | None) -> None:
+        self._seg = seg
+        self.guard_force_n = guard
+        self.stop_reason = None
+        self.status = MotionStatus.MOVING
+
+    def _finish(self, status: MotionStatus) -> None:
+        self._seg = None
+        self.twist_cmd = np.zeros(6)
+        self.guard_force_n = None
+        self.status = status
+
+    def _brake(self, at_time_s: float, decel: float, status: MotionStatus) -> None:
+        seg = self._seg
+        if seg is None:
+            if self.status is not MotionStatus.PROTECTIVE_STOP:
+                self.status = status
+            return
+        self.guard_force_n = None
+        at = min(at_time_s, self.time_s) if seg.kind == "velocity" else at_time_s
+        if seg.kind == "velocity":
+            assert seg.ramp is not None
+            ramp = TwistRamp(self.twist_cmd.copy(), np.zeros(6), decel, decel / self._lin_per_rad_m)
+            self._seg = _Segment("velocity", at, ramp=ramp, braking=True, stop_status=status)
+            return
+        assert seg.profile is not None and seg.path is not None
+        s, v = seg.profile.sample(at - seg.t0_s)
+        if seg.braking and isinstance(seg.profile, Brake):
+            decel = max(decel, seg.profile.decel)
+        if seg.kind == "joint" and isinstance(seg.profile, Trapezoid):
+            decel = seg.profile.accel
+        self._seg = _Segment(seg.kind, at, Brake(s, v, decel), seg.path, braking=True,
+                             stop_status=status)
+
+    def _validate_linear(self, path: LinearPath, speed_mps: float) -> None:
+        n = int(min(_MAX_SAMPLES, max(2, np.ceil(path.length / _SAMPLE_STEP_M) + 1)))
+        q = self.q_cmd
+        peak_twist = path.twist(speed_mps / path.length) if path.length > 0 else np.zeros(6)
+        for u in np.linspace(0.0, 1.0, n)[1:]:
+            pose = path.pose(float(u))
+            q_next = self.kin.ik(pose, q).q_rad
+            jump = float(np.max(np.abs(q_next - q)))
+            if jump > _MAX_JOINT_JUMP_RAD:
+                raise LimitViolation(
+                    f"expected a continuous joint path for the linear move to "
+                    f"{np.round(path.goal[:3, 3], 4).tolist()} m, but at {u:.0%} of it a joint "
+                    f"jumps by {jump:.2f} rad (a singularity or a branch change); "
+                    "use move_joints first"
+                )
+            qd = np.linalg.lstsq(self.kin.jacobian_tcp(q_next), peak_twist, rcond=None)[0]
+            msg = lim.joint_rates_violation(self.limits, qd, f"the linear move at {u:.0%}")
+            if msg:
+                raise LimitViolation(msg)
+            q = q_next
