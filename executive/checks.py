@@ -1,0 +1,201 @@
+"""Semantic checks of a state tree: outcome wiring, reachability, blackboard data flow.
+
+Rules (documented for mission authors in the README):
+
+- Every outcome a state can end with leads somewhere: ``on: {outcome: target}`` names a
+  sibling state or an outcome of the enclosing state. An outcome left out of ``on`` goes to
+  the enclosing state's outcome of the same name when there is one (``failed`` bubbles up);
+  ``timeout`` left out goes where ``failed`` goes; ``preempted`` left out is handled by the
+  nearest enclosing state that handles it.
+- Regions of a parallel state lead only to the parallel state's outcomes.
+- Every state is reachable from its sequence's initial state, and every declared outcome of a
+  sequence or parallel state is reached by some child.
+- A skill only reads blackboard keys that the initial blackboard holds or that some state that
+  can run before it (or beside it, in a parallel region) writes.
+"""
+
+from __future__ import annotations
+
+from executive.errors import Diagnostic
+from executive.mission import MissionSpec
+from executive.tree import Route, StateNode
+from executive.validation import close_matches
+from executive.yamlsrc import Locator
+
+
+class _Checker:
+    def __init__(self, locator: Locator) -> None:
+        self.loc = locator
+        self.diags: list[Diagnostic] = []
+
+    def error(self, node: StateNode, sub: tuple[str, ...], message: str, key: bool = False) -> None:
+        self.diags.append(self.loc.diag(node.key_path + sub, message, key=key))
+
+    def what(self, node: StateNode) -> str:
+        if node.kind == "skill":
+            return f"skill '{node.spec.skill}' in {node.label}"  # type: ignore[attr-defined]
+        return f"{node.kind} state {node.label}"
+
+    def routes(self, node: StateNode) -> None:
+        parent = node.parent
+        assert parent is not None
+        outs = node.declared_outcomes()
+        siblings = list(parent.children) if parent.kind == "sequence" else []
+        parent_outs = list(parent.spec.outcomes)  # type: ignore[attr-defined]
+        wired = node.spec.on
+        for key in wired:
+            if key not in outs and key != "preempted":
+                self.error(node, ("on", key), f"on: '{key}' is not an outcome of {self.what(node)}"
+                           f"{close_matches(key, outs)}; its outcomes: {', '.join(outs)}, preempted",
+                           key=True)
+        targets = (f"sibling states: {', '.join(siblings) or 'none (regions lead only to outcomes)'}; "
+                   f"outcomes of {parent.label}: {', '.join(parent_outs)}")
+        for outcome in outs + ("preempted",):
+            target = wired.get(outcome)
+            if target is not None:
+                if target in siblings:
+                    node.routes[outcome] = Route("sibling", target)
+                elif target in parent_outs:
+                    node.routes[outcome] = Route("parent", target)
+                else:
+                    self.error(node, ("on", outcome),
+                               f"on.{outcome}: target '{target}' of {self.what(node)} does not exist"
+                               f"{close_matches(target, siblings + parent_outs)}; {targets}")
+            elif outcome in parent_outs:
+                node.routes[outcome] = Route("parent", outcome)
+            elif outcome not in ("timeout", "preempted"):
+                self.error(node, ("on",) if wired else (),
+                           f"outcome '{outcome}' of {self.what(node)} is not wired: add "
+                           f"'{outcome}: <target>' to its 'on' ({targets})")
+        if "timeout" in outs and "timeout" not in node.routes and "failed" in node.routes:
+            node.routes["timeout"] = node.routes["failed"]
+        retry = node.spec.retry
+        if retry is not None:
+            for outcome in retry.on or ():
+                if outcome not in outs:
+                    self.error(node, ("retry", "on"), f"retry.on: '{outcome}' is not an outcome of "
+                               f"{self.what(node)}; its outcomes: {', '.join(outs)}")
+
+    def sequence(self, node: StateNode) -> None:
+        initial = node.spec.initial  # type: ignore[attr-defined]
+        if initial is not None and initial not in node.children:
+            self.error(node, ("initial",), f"initial: state '{initial}' is not a child of {node.label}"
+                       f"{close_matches(initial, node.children)}; children: {', '.join(node.children)}")
+            return
+        start = node.initial_child()
+        if start is None:
+            return
+        seen = {start.name}
+        frontier = [start]
+        while frontier:
+            child = frontier.pop()
+            for route in child.routes.values():
+                if route.kind == "sibling" and route.to not in seen:
+                    seen.add(route.to)
+                    frontier.append(node.children[route.to])
+        for name, child in node.children.items():
+            if name not in seen:
+                self.error(child, (), f"state {child.label} is never entered: no state reachable in "
+                           f"{node.label} leads to it (the first state is '{start.name}')", key=True)
+        self.reached(node, [node.children[n] for n in seen])
+
+    def parallel(self, node: StateNode) -> None:
+        outs = list(node.spec.outcomes)  # type: ignore[attr-defined]
+        for outcome in node.spec.interrupt_on or ():  # type: ignore[attr-defined]
+            if outcome not in outs:
+                self.error(node, ("interrupt_on",), f"interrupt_on: '{outcome}' is not an outcome of "
+                           f"{node.label}; its outcomes: {', '.join(outs)}")
+        self.reached(node, list(node.children.values()))
+
+    def reached(self, node: StateNode, children: list[StateNode]) -> None:
+        reached = {r.to for c in children for r in c.routes.values() if r.kind == "parent"}
+        for outcome in node.spec.outcomes:  # type: ignore[attr-defined]
+            if outcome not in reached:
+                self.error(node, ("outcomes",), f"outcome '{outcome}' of {node.label} is declared "
+                           "but no state in it leads to it")
+
+
+def _entry(node: StateNode) -> set[StateNode]:
+    if node.kind == "skill":
+        return {node}
+    if node.kind == "parallel":
+        return set().union(*(_entry(r) for r in node.children.values()))
+    first = node.initial_child()
+    return _entry(first) if first else set()
+
+
+def _follow(node: StateNode, outcome: str) -> set[StateNode]:
+    """Skill states that may be entered next when ``node`` ends with ``outcome``."""
+    parent = node.parent
+    if parent is None:
+        return set()
+    route = node.routes.get(outcome)
+    if route is None:
+        return _follow(parent, "preempted") if outcome == "preempted" else set()
+    if route.kind == "sibling":
+        return _entry(parent.children[route.to])
+    return _follow(parent, route.to)
+
+
+def check_blackboard(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
+    """May-written analysis: every read key has some writer that can run before the reader."""
+    leaves = list(root.leaves())
+    writes = {n: set(n.skill_cls.blackboard_writes(n.params)) for n in leaves}
+    reads = {n: set(n.skill_cls.blackboard_reads(n.params)) for n in leaves}
+    succ: dict[StateNode, set[StateNode]] = {}
+    for leaf in leaves:
+        nxt: set[StateNode] = set()
+        for outcome in leaf.declared_outcomes() + ("preempted",):
+            nxt |= _follow(leaf, outcome)
+        succ[leaf] = nxt
+    for node in root.walk():
+        if node.spec.retry is not None:
+            for leaf in node.leaves():
+                succ[leaf] |= _entry(node)
+    concurrent: dict[StateNode, set[str]] = {leaf: set() for leaf in leaves}
+    for node in root.walk():
+        if node.kind == "parallel":
+            for region in node.children.values():
+                others = set().union(*(writes[x] for r in node.children.values() if r is not region
+                                       for x in r.leaves()))
+                for leaf in region.leaves():
+                    concurrent[leaf] |= others
+    initial = set(spec.blackboard)
+    before: dict[StateNode, set[str]] = {leaf: set(concurrent[leaf]) for leaf in leaves}
+    for leaf in _entry(root):
+        before[leaf] |= initial
+    changed = True
+    while changed:
+        changed = False
+        for leaf in leaves:
+            out = before[leaf] | writes[leaf]
+            for nxt in succ[leaf]:
+                if not out <= before[nxt]:
+                    before[nxt] |= out
+                    changed = True
+    diags = []
+    for leaf in leaves:
+        for key in sorted(reads[leaf] - before[leaf]):
+            writers = [w.label for w in leaves if key in writes[w]]
+            diags.append(locator.diag(
+                leaf.key_path + ("skill",),
+                f"state {leaf.label} (skill '{leaf.spec.skill}') reads blackboard key '{key}', but "  # type: ignore[attr-defined]
+                f"no state that can run before it writes it (written by: {', '.join(writers) or 'no state'}; "
+                f"initial blackboard keys: {', '.join(sorted(initial)) or 'none'})"))
+    return diags
+
+
+def check_tree(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
+    """Every semantic check; returns the problems found (empty when the tree is sound)."""
+    checker = _Checker(locator)
+    for node in root.walk():
+        if node.parent is not None:
+            checker.routes(node)
+    for node in root.walk():
+        if node.kind == "sequence":
+            checker.sequence(node)
+        elif node.kind == "parallel":
+            checker.parallel(node)
+    if checker.diags:
+        return checker.diags
+    return check_blackboard(root, spec, locator)

@@ -1,0 +1,140 @@
+"""The mission file's structure: pydantic models for each section and each kind of state.
+
+A mission file (YAML) holds ``name``, ``version``, ``robot`` (backend, control rate, backend
+settings), ``limits``, an initial ``blackboard`` and a ``root`` sequence. A state is one of:
+
+- a **skill state**: ``skill``, ``params``, optional ``timeout_s``, ``retry``, and ``on``
+  mapping the skill's outcomes to sibling states or to outcomes of the enclosing state;
+- a **sequence** (compound) state: ``states`` (children, first one entered unless
+  ``initial`` names another), its own ``outcomes`` and ``on``;
+- a **parallel** state: ``parallel`` (regions that run together), ``outcomes``, the rule
+  ``done_when`` (``all`` regions finished, or the ``first`` one), and ``interrupt_on``
+  (outcomes that end it at once when any region reaches them).
+
+Child states are kept as raw mappings here; :mod:`executive.load` validates them one by one so
+that an error in one state does not hide errors in others.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+NAME_PATTERN = r"^[a-z][a-z0-9_]*$"
+"""State names, outcome names, skill names and blackboard keys: lower snake case."""
+
+
+class Strict(BaseModel):
+    """Unknown keys refused, no silent type coercion, no NaN/inf."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+
+
+class WorkspaceSpec(Strict):
+    """The box the TCP must stay in, in the robot base frame."""
+
+    min_m: tuple[float, float, float] = Field((-0.9, -0.9, -0.05), description="lower corner x, y, z (m)")
+    max_m: tuple[float, float, float] = Field((0.9, 0.9, 1.0), description="upper corner x, y, z (m)")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> WorkspaceSpec:
+        if any(lo >= hi for lo, hi in zip(self.min_m, self.max_m, strict=True)):
+            raise ValueError(f"expected min_m < max_m on every axis, found min_m={list(self.min_m)}, "
+                             f"max_m={list(self.max_m)}")
+        return self
+
+
+class LimitsSpec(Strict):
+    """Safety limits, enforced by the hardware layer of every backend."""
+
+    max_force_n: float = Field(150.0, gt=0, le=1000, description="protective stop above this |F| (N)")
+    max_torque_nm: float = Field(15.0, gt=0, le=100, description="protective stop above this |M| (N m)")
+    max_speed_mps: float = Field(0.25, gt=0, le=1.0, description="largest commanded TCP speed (m/s)")
+    max_accel_mps2: float = Field(1.0, gt=0, le=10.0, description="largest commanded TCP acceleration (m/s^2)")
+    max_angular_speed_radps: float = Field(1.0, gt=0, le=3.2, description="largest TCP angular speed (rad/s)")
+    max_joint_speed_radps: float = Field(1.0, gt=0, le=3.2, description="largest joint speed (rad/s)")
+    workspace_m: WorkspaceSpec = Field(default_factory=WorkspaceSpec, description="allowed TCP box (m)")
+
+
+class RobotSpec(Strict):
+    """Which backend runs the mission and how."""
+
+    backend: str = Field("sim", description="backend name: mock, sim, ur or a plugin's")
+    rate_hz: float = Field(125.0, ge=1, le=500, description="control loop rate (Hz)")
+    settings: dict[str, Any] = Field(default_factory=dict, description="backend settings (see the backend)")
+
+
+class RetrySpec(Strict):
+    """Run a state again when it ends with one of ``on``, up to ``max_attempts`` in all."""
+
+    max_attempts: int = Field(ge=1, le=100, description="attempts in all, the first included")
+    delay_s: float = Field(0.0, ge=0, le=3600, description="wait between attempts (s)")
+    on: list[str] | None = Field(None, min_length=1, description="outcomes that trigger a retry "
+                                 "(default: failed, and timeout when the state has timeout_s)")
+
+
+class StateBase(Strict):
+    """Keys every kind of state accepts."""
+
+    description: str = Field("", description="free text shown in graphs and recordings")
+    timeout_s: float | None = Field(None, gt=0, le=86400, description="end with 'timeout' after this long (s)")
+    retry: RetrySpec | None = Field(None, description="retry policy")
+    on: dict[str, str] = Field(default_factory=dict, description="outcome -> sibling state or parent outcome")
+
+
+class SkillStateSpec(StateBase):
+    """A leaf state that runs one skill."""
+
+    skill: str = Field(description="installed skill name (see `chargehand skills`)")
+    params: dict[str, Any] = Field(default_factory=dict, description="the skill's parameters")
+
+
+class SequenceSpec(StateBase):
+    """A compound state: children run one after another as their outcomes lead."""
+
+    states: dict[str, Any] = Field(min_length=1, description="child states by name")
+    outcomes: list[str] = Field(min_length=1, description="outcomes this state can end with")
+    initial: str | None = Field(None, description="first child (default: the first listed)")
+
+
+class ParallelSpec(StateBase):
+    """A parallel state: every region runs at the same time."""
+
+    parallel: dict[str, Any] = Field(min_length=1, description="regions by name")
+    outcomes: list[str] = Field(min_length=1, description="outcomes, in priority order")
+    done_when: Literal["all", "first"] = Field(
+        "all", description="'all': when every region has finished; 'first': when one has")
+    interrupt_on: list[str] | None = Field(
+        None, description="outcomes that end the state as soon as any region reaches them "
+                          "(default: 'failed' if declared)")
+
+
+class MissionSpec(Strict):
+    """The top level of a mission file."""
+
+    name: str = Field(pattern=NAME_PATTERN, description="mission name (lower snake case)")
+    version: int | str = Field(description="the mission's own version")
+    description: str = Field("", description="free text")
+    robot: RobotSpec = Field(default_factory=RobotSpec)
+    limits: LimitsSpec = Field(default_factory=LimitsSpec)
+    blackboard: dict[str, Any] = Field(default_factory=dict, description="initial blackboard values")
+    root: dict[str, Any] = Field(description="the root sequence state")
+
+
+STATE_KINDS: dict[str, type[StateBase]] = {
+    "skill": SkillStateSpec,
+    "sequence": SequenceSpec,
+    "parallel": ParallelSpec,
+}
+"""Kind of a state -> its model. The kind is told by the key present: skill, states, parallel."""
+
+KIND_KEYS = {"skill": "skill", "states": "sequence", "parallel": "parallel"}
+
+IMPLICIT_OUTCOMES = ("failed", "timeout", "preempted")
+"""Outcomes any state may produce besides its declared ones. Unwired, ``failed`` and
+``preempted`` go to the enclosing state's outcome of the same name; ``timeout`` (only with
+``timeout_s``) goes where ``failed`` goes."""
+
+TERMINAL_OUTCOMES = ("succeeded", "failed", "aborted", "preempted")
+"""Conventional outcome names; the root's ``succeeded`` means exit code 0."""

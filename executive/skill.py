@@ -1,0 +1,137 @@
+"""The skill contract: a small lifecycle in the spirit of py_trees.
+
+A skill is a class with a ``name``, a pydantic ``Params`` model (types, units, ranges,
+defaults), the ``outcomes`` it can finish with, and the blackboard keys it ``reads`` and
+``writes``. The runner drives it:
+
+- ``__init__(params)``: once per run, with validated parameters. No robot access here.
+- ``start(ctx)``: each time its state is entered (again on a retry). Sends goals; must not block.
+- ``tick(ctx) -> RUNNING | Done(outcome)``: every control period while active. Must not block.
+- ``stop(ctx)``: when its state is exited for any reason (outcome, preemption, timeout, a
+  sibling region finishing). Must be idempotent and leave the robot safe (stopped or holding).
+
+Every skill can also finish with ``failed``; an exception raised from ``start`` or ``tick``
+becomes ``failed`` with the exception text as the reason.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, Final
+
+from pydantic import BaseModel, ConfigDict
+
+if TYPE_CHECKING:
+    from executive.blackboard import BlackboardView
+    from executive.mission import LimitsSpec
+    from executive.telemetry import Record
+
+FAILED: Final = "failed"
+"""The outcome every skill has: exceptions, faults and explicit failures."""
+
+
+class _Running:
+    """The status of a skill that has not finished. Use the singleton :data:`RUNNING`."""
+
+    __slots__ = ()
+
+    def __repr__(self) -> str:
+        return "RUNNING"
+
+
+RUNNING: Final = _Running()
+
+
+@dataclass(frozen=True, slots=True)
+class Done:
+    """A finished skill: ``outcome`` is one of its declared outcomes (or ``failed``);
+    ``reason`` is a human-readable explanation kept in logs and recordings."""
+
+    outcome: str
+    reason: str = ""
+
+
+Status = _Running | Done
+
+
+class NoParams(BaseModel):
+    """Parameters of a skill that takes none."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class SkillParams(BaseModel):
+    """Base for skill parameter models: unknown keys refused, no silent type coercion."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+@dataclass
+class SkillContext:
+    """What a running skill may use. One per active skill state.
+
+    Attributes:
+        robot: the backend's robot interface (``hardware.interface.Robot`` for real backends).
+        blackboard: the run's blackboard, limited to the keys the skill declared.
+        limits: the mission's safety limits (already enforced by the hardware layer).
+        state_path: the skill state's path in the mission, e.g. ``"open_cover/touch"``.
+        now_s: returns the run's clock (simulated or wall), seconds. Non-blocking.
+        log: ``log(level, text)`` records a message (``level`` in debug/info/warning/error).
+        publish: ``publish(record)`` streams a telemetry record to the observers.
+        attempt: 1 on the first entry of the state, 2 on the first retry, ...
+    """
+
+    robot: Any
+    blackboard: BlackboardView
+    limits: LimitsSpec
+    state_path: str
+    now_s: Callable[[], float]
+    log: Callable[[str, str], None]
+    publish: Callable[[Record], None]
+    attempt: int = 1
+    extras: dict[str, Any] = field(default_factory=dict)
+
+
+class Skill:
+    """Base class of every skill. Subclasses set the class attributes and override hooks."""
+
+    name: ClassVar[str] = ""
+    Params: ClassVar[type[BaseModel]] = NoParams
+    outcomes: ClassVar[tuple[str, ...]] = ("succeeded",)
+    reads: ClassVar[tuple[str, ...]] = ()
+    writes: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, params: BaseModel) -> None:
+        self.params = params
+
+    @classmethod
+    def all_outcomes(cls) -> tuple[str, ...]:
+        """Declared outcomes plus the implicit ``failed``."""
+        return cls.outcomes + (() if FAILED in cls.outcomes else (FAILED,))
+
+    @classmethod
+    def blackboard_reads(cls, params: BaseModel) -> frozenset[str]:
+        """Keys this skill reads with these params. Override when a param names a key."""
+        return frozenset(cls.reads)
+
+    @classmethod
+    def blackboard_writes(cls, params: BaseModel) -> frozenset[str]:
+        """Keys this skill writes with these params. Override when a param names a key."""
+        return frozenset(cls.writes)
+
+    @classmethod
+    def summary(cls) -> str:
+        """First line of the class docstring."""
+        doc = (cls.__doc__ or "").strip()
+        return doc.splitlines()[0] if doc else ""
+
+    def start(self, ctx: SkillContext) -> None:
+        """Called when the state is entered. Must not block."""
+
+    def tick(self, ctx: SkillContext) -> Status:
+        """Called every control period while active. Must not block."""
+        raise NotImplementedError(f"skill '{self.name}' does not implement tick()")
+
+    def stop(self, ctx: SkillContext) -> None:
+        """Called on exit for any reason. Idempotent; leaves the robot safe."""

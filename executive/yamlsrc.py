@@ -1,0 +1,177 @@
+"""YAML loading that keeps line and column of every key and value.
+
+``load_yaml`` reads a document with PyYAML's safe loader (no object construction from tags)
+and returns the plain Python value plus a :class:`Locator` that maps a key path such as
+``("root", "states", "approach", "params", "speed_mps")`` to its position in the file.
+Duplicate mapping keys, which PyYAML silently merges, are reported as errors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import re
+
+import yaml
+from yaml.constructor import SafeConstructor
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+
+from executive.errors import Diagnostic, MissionError
+
+KeyPath = tuple[Any, ...]
+
+
+class MissionLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 booleans: only ``true``/``false`` are booleans, so
+    ``on:`` (the outcome map), ``yes``, ``no`` and ``off`` stay strings."""
+
+
+MissionLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+MissionLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+
+
+class _Constructor(SafeConstructor):
+    """Booleans by YAML 1.2: the safe constructor maps 'on'/'yes' to True otherwise."""
+
+    def construct_yaml_bool(self, node: Any) -> bool:
+        return str(self.construct_scalar(node)).lower() == "true"
+
+
+_Constructor.add_constructor("tag:yaml.org,2002:bool", _Constructor.construct_yaml_bool)
+
+
+@dataclass(frozen=True)
+class Mark:
+    """A position in a source: 1-based line and column; ``file`` overrides the document's
+    file name (values set from the command line); line 0 means "no line"."""
+
+    line: int
+    col: int
+    file: str | None = None
+
+
+@dataclass
+class Locator:
+    """Positions of the keys and values of one YAML document.
+
+    ``key_marks[path]`` is where the mapping key of ``path`` starts, ``value_marks[path]``
+    where its value starts. The empty path is the document itself.
+    """
+
+    file: str
+    key_marks: dict[KeyPath, Mark] = field(default_factory=dict)
+    value_marks: dict[KeyPath, Mark] = field(default_factory=dict)
+
+    def mark(self, path: KeyPath, *, key: bool = False) -> Mark:
+        """Best position for ``path``: the key or the value, or the nearest known ancestor."""
+        path = tuple(path)
+        while True:
+            table = self.key_marks if key else self.value_marks
+            if path in table:
+                return table[path]
+            other = self.value_marks if key else self.key_marks
+            if path in other:
+                return other[path]
+            if not path:
+                return Mark(1, 1)
+            path = path[:-1]
+
+    def diag(self, path: KeyPath, message: str, *, key: bool = False) -> Diagnostic:
+        """A diagnostic located at ``path``."""
+        m = self.mark(path, key=key)
+        return Diagnostic(m.file or self.file, m.line, m.col, message)
+
+    def relocate(self, prefix: KeyPath, file: str) -> None:
+        """Make ``prefix`` and everything below it point at ``file`` (no line): used for
+        values replaced from the command line."""
+        for table in (self.key_marks, self.value_marks):
+            for p in [p for p in table if p[: len(prefix)] == prefix]:
+                del table[p]
+        self.key_marks[prefix] = self.value_marks[prefix] = Mark(0, 0, file)
+
+
+def _mark(node: Node) -> Mark:
+    return Mark(node.start_mark.line + 1, node.start_mark.column + 1)
+
+
+class _Builder:
+    def __init__(self, locator: Locator) -> None:
+        self.loc = locator
+        self.constructor = _Constructor()
+        self.errors: list[Diagnostic] = []
+
+    def build(self, node: Node, path: KeyPath) -> Any:
+        self.loc.value_marks[path] = _mark(node)
+        if isinstance(node, MappingNode):
+            self.constructor.flatten_mapping(node)
+            out: dict[Any, Any] = {}
+            for key_node, value_node in node.value:
+                key = self.constructor.construct_object(key_node, deep=True)
+                if not isinstance(key, (str, int, float, bool)) or key is None:
+                    m = _mark(key_node)
+                    self.errors.append(Diagnostic(self.loc.file, m.line, m.col,
+                                                  f"expected a plain mapping key, found {key!r}"))
+                    continue
+                if key in out:
+                    m = _mark(key_node)
+                    first = self.loc.key_marks[path + (key,)]
+                    self.errors.append(Diagnostic(
+                        self.loc.file, m.line, m.col,
+                        f"duplicate key '{key}' (first defined at line {first.line}); "
+                        "keys and state names must be unique in their mapping"))
+                    continue
+                self.loc.key_marks[path + (key,)] = _mark(key_node)
+                out[key] = self.build(value_node, path + (key,))
+            return out
+        if isinstance(node, SequenceNode):
+            return [self.build(child, path + (i,)) for i, child in enumerate(node.value)]
+        assert isinstance(node, ScalarNode)
+        return self.constructor.construct_object(node)
+
+
+def parse_yaml(text: str, file: str) -> tuple[Any, Locator]:
+    """Parse one YAML document from ``text``; ``file`` names it in messages.
+
+    Raises MissionError (with line and column) on syntax errors and duplicate keys.
+    """
+    locator = Locator(file)
+    try:
+        node = yaml.compose(text, Loader=MissionLoader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line, col = (mark.line + 1, mark.column + 1) if mark else (0, 0)
+        what = exc.problem or "invalid YAML"
+        ctx = f" ({exc.context})" if exc.context else ""
+        raise MissionError([Diagnostic(file, line, col, f"YAML syntax error: {what}{ctx}")]) from None
+    except yaml.YAMLError as exc:
+        raise MissionError([Diagnostic(file, 0, 0, f"YAML error: {exc}")]) from None
+    if node is None:
+        return None, locator
+    builder = _Builder(locator)
+    try:
+        value = builder.build(node, ())
+    except yaml.constructor.ConstructorError as exc:
+        mark = exc.problem_mark
+        line, col = (mark.line + 1, mark.column + 1) if mark else (0, 0)
+        raise MissionError([Diagnostic(file, line, col, f"YAML error: {exc.problem}")]) from None
+    if builder.errors:
+        raise MissionError(builder.errors)
+    return value, locator
+
+
+def load_yaml(path: str | Path) -> tuple[Any, Locator]:
+    """Read and parse a YAML file. Raises MissionError when it cannot be read or parsed."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise MissionError([Diagnostic(str(path), 0, 0, f"cannot read file: {exc.strerror}")]) from None
+    except UnicodeDecodeError as exc:
+        raise MissionError([Diagnostic(str(path), 0, 0, f"expected UTF-8 text: {exc.reason}")]) from None
+    return parse_yaml(text, str(path))
