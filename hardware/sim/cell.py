@@ -1,0 +1,256 @@
+"""The simulated charging cell: UR5 + compliant plug + F/T + wrist camera in front of a
+charging port with a swivel cover. The executive's control loop calls :meth:`step`.
+
+Example::
+
+    cell = ChargingCell(CellConfig(), seed=1, limits=SafetyLimits())
+    cell.robot.move_linear(target_tcp2base, 0.05, 0.5)
+    while cell.robot.state().motion is MotionStatus.MOVING:
+        cell.step(0.008)   # one 125 Hz control period = 8 physics steps at 1 kHz
+    truth = cell.truth()   # ground truth for tests and recordings, never for skills
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from hardware.errors import HardwareError, HardwareFault
+from hardware.interface import CameraFrame, SafetyLimits
+from hardware.kinematics import Ur5Kinematics
+from hardware.sim import camera as cam
+from hardware.sim.config import CellConfig
+from hardware.sim.controller import SimRobot
+from hardware.sim.port import CoverDetent, tag2cover_closed
+from hardware.sim.randomize import Scenario, make_scenario
+from hardware.sim.scene import build_scene
+from hardware.sim.tool import MOUNT_JOINTS, CompliantTool, tcp2flange_nominal
+from hardware.transforms import FloatArray, invert, pose_from_pos_quat, translation
+
+SETTLE_S = 0.3
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Ground truth of the cell (tests and recordings only, never skills). Poses (4, 4), m.
+
+    Attributes:
+        time_s: simulated time, s.
+        port2base: the port frame (socket opening centre, z into the socket).
+        socket2base: the socket seat (port frame moved ``depth_m`` along its z).
+        tag2base: the tag frame (corner A; moves with the cover).
+        tag2port_closed: the tag frame in the port frame with the cover closed.
+        cover_angle_deg: cover angle, deg (0 closed, > 0 swung open to the right).
+        camera2flange: the true camera mount.
+        tcp_true2base: true plug-tip pose (including mount deflection).
+        mount_deflection: (x, y, z) m and (rx, ry) rad of the compliant mount, shape (5,).
+        insertion_depth_m: plug tip beyond the housing face along the port axis, m (< 0: in
+            front of the face).
+        lateral_offset_m: plug tip distance from the socket axis, m.
+        seated: tip within 1 mm of the seat and inside the hole.
+        contact_force_base: total contact force of the port on the plug, (3,) N in base.
+        contact_normal_force_n: sum of the normal forces between plug and port, N.
+        cover_contact_n: sum of the normal forces between the tool and the cover, N.
+    """
+
+    time_s: float
+    port2base: FloatArray
+    socket2base: FloatArray
+    tag2base: FloatArray
+    tag2port_closed: FloatArray
+    cover_angle_deg: float
+    camera2flange: FloatArray
+    tcp_true2base: FloatArray
+    mount_deflection: FloatArray
+    insertion_depth_m: float
+    lateral_offset_m: float
+    seated: bool
+    contact_force_base: FloatArray
+    contact_normal_force_n: float
+    cover_contact_n: float
+
+
+class ChargingCell:
+    """The PyBullet charging cell.
+
+    Args:
+        config: scene settings (``robot.settings`` of a mission); default: the nominal cell.
+        seed: seed of every random draw (scene randomization, F/T and image noise).
+        limits: safety limits the robot enforces.
+
+    Blocks ~1 s on construction (URDF loading and a 0.3 s settling run before ``t = 0``).
+    """
+
+    def __init__(self, config: CellConfig | None = None, seed: int = 0,
+                 limits: SafetyLimits | None = None) -> None:
+        self.config = config or CellConfig()
+        self.seed = seed
+        self.limits = limits or SafetyLimits()
+        cfg = self.config
+        self.scenario: Scenario = make_scenario(cfg, seed)
+        ft_rng, cam_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+        self._cam_rng = cam_rng
+        self.scene = build_scene(cfg, self.scenario)
+        sc = self.scene
+        self.physics_dt_s = 1.0 / cfg.physics.rate_hz
+        for j, q in zip(sc.arm_ids, cfg.robot.home_q_rad, strict=True):
+            p.resetJointState(sc.robot, j, q, physicsClientId=sc.client)
+        self.kinematics = Ur5Kinematics(tcp2flange_nominal(cfg))
+        self.tool = CompliantTool(sc.client, sc.robot, sc.robot_joints, cfg,
+                                  self.scenario.ft_bias, self.physics_dt_s)
+        self.detent = CoverDetent(sc.client, sc.port, sc.hinge_id, self.scenario.detent_torque_nm,
+                                  math.radians(cfg.cover.toggle_deg),
+                                  math.radians(cfg.cover.open_deg))
+        self.intrinsics = cam.intrinsics_from_settings(cfg.camera)
+        self.robot = SimRobot(
+            sc.client, sc.robot, sc.arm_ids, self.tool, self.kinematics, self.limits,
+            self.physics_dt_s, (self.scenario.ft_noise_force_std_n,
+                                self.scenario.ft_noise_torque_std_nm), ft_rng,
+            self.capture, self.intrinsics, (cfg.robot.position_gain, cfg.robot.velocity_gain))
+        self._steps = 0
+        self._closed = False
+        # settle gravity sag of the mount and the joint motors, then restart the clock at 0
+        n_settle = int(round(SETTLE_S * cfg.physics.rate_hz))
+        for _ in range(n_settle // 8):
+            self.robot.control_tick(8, self._physics_step)
+        self.robot.time_s = 0.0
+        self.robot.engine.time_s = 0.0
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def time_s(self) -> float:
+        """Simulated time since the start, s."""
+        return self.robot.time_s
+
+    @property
+    def urdf_path(self) -> Path:
+        """URDF of the robot with its tool (absolute mesh paths)."""
+        return self.scene.robot_urdf_path
+
+    @property
+    def port_urdf_path(self) -> Path:
+        """URDF of the port (housing, cover, tag)."""
+        return self.scene.port_urdf_path
+
+    def _physics_step(self) -> None:
+        p.stepSimulation(physicsClientId=self.scene.client)
+
+    def step(self, dt_s: float) -> None:
+        """Advance simulated time by one control period ``dt_s`` (a multiple of the physics
+        period, e.g. 0.008 s = 8 steps at 1 kHz): run the controller and the physics
+        substeps. Blocks ~1 ms per 8 substeps."""
+        if self._closed:
+            raise HardwareFault("the cell is closed; expected step() before close()")
+        n = dt_s * self.config.physics.rate_hz
+        n_int = int(round(n))
+        if n_int < 1 or abs(n - n_int) > 1e-6 * max(1.0, n):
+            raise HardwareError(
+                f"expected dt_s to be a whole multiple of the physics period "
+                f"{self.physics_dt_s:.6f} s (physics.rate_hz={self.config.physics.rate_hz:g}), "
+                f"got {dt_s!r} s = {n:.3f} physics steps"
+            )
+        self.robot.control_tick(n_int, self._physics_step)
+        self.detent.update()
+        self._steps += n_int
+
+    def run(self, duration_s: float, dt_s: float = 0.008) -> None:
+        """Step for ``duration_s`` with control period ``dt_s`` (blocking helper)."""
+        for _ in range(int(round(duration_s / dt_s))):
+            self.step(dt_s)
+
+    def close(self) -> None:
+        """Disconnect PyBullet. Idempotent."""
+        if not self._closed:
+            p.disconnect(self.scene.client)
+            self._closed = True
+
+    def __enter__(self) -> ChargingCell:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ camera
+    def camera2base_true(self) -> FloatArray:
+        """True pose of the camera optical frame in ``base`` (4, 4)."""
+        sc = self.scene
+        st = p.getLinkState(sc.robot, sc.robot_links["camera"], computeForwardKinematics=True,
+                            physicsClientId=sc.client)
+        return pose_from_pos_quat(st[4], st[5])
+
+    def render(self, noise: bool = True) -> np.ndarray:
+        """Render the wrist camera now (RGB (H, W, 3) uint8); costs wall time only."""
+        c = self.config.camera
+        s = self.scenario
+        img = cam.render_rgb(self.scene.client, self.intrinsics, self.camera2base_true(),
+                             c.near_m, c.far_m, c.light_direction,
+                             (s.light_ambient, s.light_diffuse, s.light_specular))
+        return cam.add_noise(img, s.camera_noise_std_dn, self._cam_rng) if noise else img
+
+    def capture(self) -> CameraFrame:
+        """A camera frame at the current simulated time (``robot.capture()`` calls this)."""
+        return CameraFrame(self.render(), self.intrinsics, self.time_s)
+
+    # ------------------------------------------------------------------ truth
+    def _link_pose(self, body: int, link: int) -> FloatArray:
+        st = p.getLinkState(body, link, computeForwardKinematics=True,
+                            physicsClientId=self.scene.client)
+        return pose_from_pos_quat(st[4], st[5])
+
+    def cover_angle_deg(self) -> float:
+        """Cover angle, deg (0 closed)."""
+        return math.degrees(self.detent.angle_rad())
+
+    def joint_positions(self) -> dict[str, float]:
+        """Angles (rad) / positions (m) of every moving joint (arm, mount, cover hinge), by
+        URDF joint name, for visualisation."""
+        sc = self.scene
+        names = [*(n for n in sc.robot_joints if n.endswith("_joint") and
+                   sc.robot_joints[n] in sc.arm_ids), *MOUNT_JOINTS]
+        out = {n: float(p.getJointState(sc.robot, sc.robot_joints[n],
+                                        physicsClientId=sc.client)[0]) for n in names}
+        out["cover_hinge"] = self.detent.angle_rad()
+        return out
+
+    def truth(self) -> Truth:
+        """Ground truth now (see :class:`Truth`)."""
+        sc, cfg = self.scene, self.config
+        port2base = self.scenario.port2base
+        tip = self._link_pose(sc.robot, sc.robot_links["tcp"])
+        tip_port = invert(port2base) @ tip
+        depth = float(tip_port[2, 3])
+        lateral = float(np.hypot(tip_port[0, 3], tip_port[1, 3]))
+        plug_link = sc.robot_links["plug"]
+        force = np.zeros(3)
+        normal_sum = 0.0
+        cover_n = 0.0
+        for c in p.getContactPoints(sc.robot, sc.port, physicsClientId=sc.client):
+            n_vec = np.asarray(c[7])  # contact normal on B (port) pointing toward A (robot)
+            f = c[9] * n_vec + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
+            if c[4] == sc.hinge_id or c[4] == sc.tag_link_id:
+                cover_n += c[9]
+            if c[3] == plug_link:
+                force += f
+                if c[4] == -1:
+                    normal_sum += c[9]
+        mount_q = np.array([p.getJointState(sc.robot, sc.robot_joints[n],
+                                            physicsClientId=sc.client)[0] for n in MOUNT_JOINTS])
+        seated = depth > cfg.socket.depth_m - 0.001 and lateral < 0.002
+        return Truth(
+            time_s=self.time_s, port2base=port2base.copy(),
+            socket2base=port2base @ translation(z_m=cfg.socket.depth_m),
+            tag2base=self._link_pose(sc.port, sc.tag_link_id),
+            tag2port_closed=self.tag2port_closed(), cover_angle_deg=self.cover_angle_deg(),
+            camera2flange=self.scenario.camera2flange.copy(), tcp_true2base=tip,
+            mount_deflection=mount_q, insertion_depth_m=depth, lateral_offset_m=lateral,
+            seated=seated, contact_force_base=force, contact_normal_force_n=normal_sum,
+            cover_contact_n=cover_n)
+
+    def tag2port_closed(self) -> FloatArray:
+        """Tag frame in the port frame with the cover closed (constant), shape (4, 4)."""
+        px, py = self.config.cover.pivot_xy_m
+        return translation(px, py, 0.0) @ tag2cover_closed(self.config)

@@ -1,0 +1,156 @@
+"""The simulated UR5 controller: the :class:`~hardware.interface.Robot` the cell exposes.
+
+Per control tick (:meth:`SimRobot.control_tick`, called by ``ChargingCell.step``) the shared
+motion engine produces the joint setpoint for the end of the tick (pinocchio IK for Cartesian
+motions); each physics substep sends the linearly interpolated setpoint to PyBullet's joint
+position motors (UR5 effort limits), applies the mount springs, steps the physics and checks
+the force guard and the protective-stop limits on the filtered F/T reading, i.e. at the
+physics rate. Measured state (joints, F/T with noise) is sampled once per tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pybullet as p
+
+from hardware import limits as lim
+from hardware.interface import (
+    CameraFrame,
+    CameraIntrinsics,
+    MotionStatus,
+    Robot,
+    RobotState,
+    SafetyLimits,
+)
+from hardware.kinematics import Ur5Kinematics
+from hardware.motion import MotionEngine
+from hardware.sim.tool import CompliantTool
+from hardware.transforms import FloatArray
+
+
+class SimRobot(Robot):
+    """UR5 of the PyBullet cell. Construct through :class:`hardware.sim.cell.ChargingCell`.
+
+    Args:
+        client, robot, arm_ids: PyBullet ids; tool: the tool runtime; kinematics: model with
+        the nominal TCP; limits: safety limits; physics_dt_s: physics step, s;
+        noise_std: (force N, torque N m) noise per reading; rng: noise generator;
+        capture_fn: renders a camera frame; intrinsics: camera intrinsics; gains: (kp, kd).
+    """
+
+    def __init__(self, client: int, robot: int, arm_ids: list[int], tool: CompliantTool,
+                 kinematics: Ur5Kinematics, limits: SafetyLimits, physics_dt_s: float,
+                 noise_std: tuple[float, float], rng: np.random.Generator,
+                 capture_fn: Callable[[], CameraFrame], intrinsics: CameraIntrinsics,
+                 gains: tuple[float, float]) -> None:
+        self.client, self.body, self.arm_ids = client, robot, arm_ids
+        self.tool, self.kinematics, self._limits = tool, kinematics, limits
+        self.dt = physics_dt_s
+        self._noise_std, self._rng = noise_std, rng
+        self._capture_fn, self._intrinsics = capture_fn, intrinsics
+        self._effort = kinematics.effort_limit_nm.tolist()
+        self._kp = [gains[0]] * 6
+        self._kd = [gains[1]] * 6
+        self._q, self._qd = self._read_joints()
+        self.engine = MotionEngine(kinematics, limits, self._q)
+        self._q_sent = self._q.copy()
+        self._offset = np.zeros(6)
+        self._wrench_raw = np.zeros(6)  # biased, noisy, un-zeroed (TCP frame)
+        self.time_s = 0.0
+
+    def _read_joints(self) -> tuple[FloatArray, FloatArray]:
+        states = p.getJointStates(self.body, self.arm_ids, physicsClientId=self.client)
+        return (np.array([s[0] for s in states]), np.array([s[1] for s in states]))
+
+    # ------------------------------------------------------------------ control loop
+    def control_tick(self, n_substeps: int, step_fn: Callable[[], None]) -> None:
+        """Run one control period of ``n_substeps`` physics steps (``step_fn`` steps the
+        world and the port). Blocks ~0.1 ms per substep."""
+        t0 = self.time_s
+        t1 = t0 + n_substeps * self.dt
+        q_from = self._q_sent
+        q_to = self.engine.advance(t1).copy()
+        qd_to = (q_to - q_from) / (t1 - t0)
+        frozen = self.engine.status is MotionStatus.PROTECTIVE_STOP
+        q_k = q_from
+        for k in range(1, n_substeps + 1):
+            if not frozen:
+                q_k = q_from + (k / n_substeps) * (q_to - q_from)
+            p.setJointMotorControlArray(
+                self.body, self.arm_ids, p.POSITION_CONTROL, targetPositions=q_k.tolist(),
+                targetVelocities=(qd_to if not frozen else np.zeros(6)).tolist(),
+                forces=self._effort, positionGains=self._kp, velocityGains=self._kd,
+                physicsClientId=self.client)
+            self.tool.substep()
+            step_fn()
+            if frozen:
+                continue
+            wrench = self.tool.wrench_tcp() - self._offset
+            msg = lim.wrench_violation(self._limits, wrench)
+            t_k = t0 + k * self.dt
+            if msg:
+                self.engine.protective_stop(msg)
+                self.engine.hold_at(q_k)
+                frozen = True
+                continue
+            guard = self.engine.guard_force_n
+            if guard is not None:
+                force = float(np.linalg.norm(wrench[:3]))
+                if force > guard:
+                    self.engine.guard_stop(t_k, force)
+                    self.engine.hold_at(q_k)
+                    frozen = True
+        self._q_sent = q_k.copy()
+        self.time_s = t1
+        self._q, self._qd = self._read_joints()
+        noise = self._rng.standard_normal(6)
+        noise[:3] *= self._noise_std[0]
+        noise[3:] *= self._noise_std[1]
+        self._wrench_raw = self.tool.wrench_tcp() + noise
+
+    # ------------------------------------------------------------------ Robot API
+    @property
+    def limits(self) -> SafetyLimits:
+        return self._limits
+
+    def state(self) -> RobotState:
+        tcp = self.kinematics.tcp2base(self._q)
+        twist = self.kinematics.jacobian_tcp(self._q) @ self._qd
+        e = self.engine
+        return RobotState(time_s=self.time_s, q_rad=self._q.copy(), qd_radps=self._qd.copy(),
+                          tcp2base=tcp, tcp_twist_base=twist,
+                          wrench_tcp=self._wrench_raw - self._offset, motion=e.status,
+                          protective_stop=e.protective_stop_latched)
+
+    def _sync_engine(self) -> None:
+        # start new motions from the last sent setpoint (where the joints are heading)
+        self.engine.hold_at(self._q_sent)
+
+    def move_linear(self, tcp2base: FloatArray, speed_mps: float, accel_mps2: float,
+                    stop_on_force_n: float | None = None) -> None:
+        self.engine.move_linear(tcp2base, speed_mps, accel_mps2, stop_on_force_n)
+
+    def move_joints(self, q_rad: FloatArray, speed_radps: float, accel_radps2: float) -> None:
+        self.engine.move_joints(q_rad, speed_radps, accel_radps2)
+
+    def move_velocity(self, twist_base: FloatArray, accel_mps2: float,
+                      stop_on_force_n: float | None = None) -> None:
+        self.engine.move_velocity(twist_base, accel_mps2, stop_on_force_n)
+
+    def stop(self, decel_mps2: float | None = None) -> None:
+        self.engine.stop(decel_mps2)
+
+    def zero_ft(self) -> None:
+        self._offset = self._wrench_raw.copy()
+
+    def reset_protective_stop(self) -> None:
+        self.engine.reset_protective_stop()
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return self._intrinsics
+
+    def capture(self) -> CameraFrame:
+        return self._capture_fn()
