@@ -40,8 +40,9 @@ class ParamInfo:
 
 
 def _type_name(annotation: Any) -> str:
-    name = getattr(annotation, "__name__", None)
-    return name if name and not str(annotation).startswith("typing") else str(annotation).replace("typing.", "")
+    if isinstance(annotation, type):
+        return annotation.__name__
+    return str(annotation).replace("typing.", "")
 
 
 def _constraints(info: FieldInfo) -> str:

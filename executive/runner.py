@@ -139,8 +139,10 @@ class Runner:
         self._notify("on_run_start", info)
         for record in self.backend.static_telemetry():
             self._notify("on_record", record, 0, 0.0)
-        self._cause = ("", "start")
+        self._cause = ("", "")
         self.sm = self.compiled.chart_cls(listeners=[self._listener])
+        active = self.active_states()
+        self._listener.taken.insert(0, ("__initial__", "", active[0] if active else ""))
         self._flush_transitions("__initial__")
         self._check_terminated()
 

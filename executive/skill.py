@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar, Final
+from typing import TYPE_CHECKING, Any, ClassVar, Final, Generic, TypeVar
 
 from pydantic import BaseModel, ConfigDict
 
@@ -93,17 +93,31 @@ class SkillContext:
     extras: dict[str, Any] = field(default_factory=dict)
 
 
-class Skill:
-    """Base class of every skill. Subclasses set the class attributes and override hooks."""
+P = TypeVar("P", bound=BaseModel)
+
+
+class Skill(Generic[P]):
+    """Base class of every skill. Subclasses set the class attributes and override hooks.
+
+    Class attributes:
+        name: the name missions use (``skill: name``); equals the entry-point name.
+        Params: the pydantic parameter model (see :func:`executive.params.param`).
+        outcomes: outcomes the skill can end with (``failed`` is implicit).
+        failures: which of them mean the goal was not reached (reported as the failing state).
+        reads / writes: blackboard keys (see :meth:`blackboard_reads` for param-named keys).
+
+    Typed params: ``class Wait(Skill[WaitParams]): Params = WaitParams``.
+    """
 
     name: ClassVar[str] = ""
     Params: ClassVar[type[BaseModel]] = NoParams
     outcomes: ClassVar[tuple[str, ...]] = ("succeeded",)
+    failures: ClassVar[tuple[str, ...]] = ()
     reads: ClassVar[tuple[str, ...]] = ()
     writes: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, params: BaseModel) -> None:
-        self.params = params
+    def __init__(self, params: P) -> None:
+        self.params: P = params
 
     @classmethod
     def all_outcomes(cls) -> tuple[str, ...]:
@@ -122,9 +136,9 @@ class Skill:
 
     @classmethod
     def summary(cls) -> str:
-        """First line of the class docstring."""
+        """First paragraph of the class docstring, on one line."""
         doc = (cls.__doc__ or "").strip()
-        return doc.splitlines()[0] if doc else ""
+        return " ".join(doc.split("\n\n")[0].split())
 
     def start(self, ctx: SkillContext) -> None:
         """Called when the state is entered. Must not block."""

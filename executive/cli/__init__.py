@@ -1,0 +1,1 @@
+"""The ``chargehand`` command line: the one place that wires missions, skills and backends."""

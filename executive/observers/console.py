@@ -1,0 +1,55 @@
+"""Console observer: one line per state change and a summary at the end."""
+
+from __future__ import annotations
+
+import sys
+from typing import TextIO
+
+from executive.observers.base import Observer, RunInfo, RunResult, TransitionInfo
+
+_LEVELS = {"debug": 0, "info": 1, "warning": 2, "error": 3}
+
+
+class ConsoleObserver(Observer):
+    """Prints progress (state path, simulated time) and a final summary.
+
+    ``quiet`` keeps only warnings, errors and the summary.
+    """
+
+    def __init__(self, stream: TextIO | None = None, quiet: bool = False) -> None:
+        self.out = stream or sys.stdout
+        self.quiet = quiet
+        self._last: tuple[str, ...] = ()
+
+    def _print(self, text: str) -> None:
+        print(text, file=self.out, flush=True)
+
+    def on_run_start(self, info: RunInfo) -> None:
+        if not self.quiet:
+            self._print(f"mission '{info.mission}' ({info.file}) on backend '{info.backend}', "
+                        f"seed {info.seed}, {info.rate_hz:g} Hz")
+
+    def on_transition(self, transition: TransitionInfo) -> None:
+        if self.quiet or transition.active == self._last:
+            return
+        self._last = transition.active
+        why = f" [{transition.outcome}]" if transition.outcome else ""
+        reason = f" - {transition.reason}" if transition.reason and transition.outcome else ""
+        self._print(f"[{transition.time_s:8.3f} s]{why}{reason} -> {' | '.join(transition.active) or transition.target}")
+
+    def on_log(self, level: str, text: str, state: str, tick: int, time_s: float) -> None:
+        floor = 2 if self.quiet else 1
+        if _LEVELS.get(level, 1) >= floor:
+            self._print(f"[{time_s:8.3f} s] {level.upper():7s} {state}: {text}")
+
+    def on_run_end(self, result: RunResult) -> None:
+        rtf = result.sim_time_s / result.wall_time_s if result.wall_time_s > 0 else float("inf")
+        self._print(f"outcome: {result.outcome} (exit code {result.exit_code}) after "
+                    f"{result.sim_time_s:.2f} s run time, {result.wall_time_s:.2f} s wall "
+                    f"({rtf:.1f}x real time), {result.ticks} ticks")
+        if result.failed_state:
+            self._print(f"failing state: {result.failed_state} ({result.failure})")
+        elif result.exit_code and result.failure:
+            self._print(f"reason: {result.failure}")
+        for key, value in result.summary.items():
+            self._print(f"  {key}: {value}")

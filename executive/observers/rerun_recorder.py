@@ -1,0 +1,240 @@
+"""Rerun observer: one recording per run (a ``.rrd`` file, a live viewer, or both).
+
+Entity layout (the default blueprint arranges these):
+
+- ``executive/state``: ``StateChange`` per transition (the first active leaf state's path), with
+  a static ``StateConfiguration`` listing every state; ``executive/regions/<region>`` one lane
+  per parallel region;
+- ``executive/transitions``: ``TextLog`` per transition plus ``AnyValues`` source, target,
+  event, outcome, reason; ``executive/log``: skill and runner messages, blackboard writes;
+  ``executive/result``: the final outcome and figures;
+- ``world/...``: 3D (robot model, poses, scene) in the robot base frame, metres;
+- ``camera/...``: wrist camera images and 2D overlays; ``plots/...``: time series.
+
+Every row carries the timelines ``sim_time`` (duration, s) and ``tick`` (sequence). The
+recording is flushed and disconnected at the end of the run whatever happened.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from executive import telemetry as tm
+from executive.observers.base import Observer, RunInfo, RunResult, TransitionInfo
+
+APP_ID = "chargehand"
+
+
+def default_blueprint() -> rrb.Blueprint:
+    """State timeline and transition log beside the 3D scene, camera and plots."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(origin="world", name="cell"),
+                rrb.Spatial2DView(origin="camera", name="wrist camera"),
+                row_shares=[3, 2],
+            ),
+            rrb.Vertical(
+                rrb.StateTimelineView(origin="executive", name="states"),
+                rrb.TimeSeriesView(origin="plots", name="forces and figures"),
+                rrb.TextLogView(origin="executive", name="transitions and log"),
+                row_shares=[2, 3, 2],
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=False,
+    )
+
+
+def _rgb(color: tuple[int, int, int] | None) -> Any:
+    return None if color is None else [list(color)]
+
+
+class RerunRecorder(Observer):
+    """Writes the run to ``rrd_path`` and/or streams it to ``connect_url``; ``spawn`` opens a
+    viewer (needs a display). Logging never blocks on I/O; ``on_run_end`` flushes (blocks
+    until the data reached the sinks)."""
+
+    def __init__(self, rrd_path: str | Path | None = None, connect_url: str | None = None,
+                 spawn: bool = False, recording_id: str | None = None) -> None:
+        self.rrd_path = Path(rrd_path) if rrd_path is not None else None
+        self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        blueprint = default_blueprint()
+        sinks: list[Any] = []
+        if self.rrd_path is not None:
+            self.rrd_path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(str(self.rrd_path)))
+        if connect_url:
+            sinks.append(rr.GrpcSink(connect_url))
+        if sinks:
+            self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        if spawn:
+            self.rec.spawn(default_blueprint=blueprint)
+        self._tick = -1
+        self._series: set[str] = set()
+        self._urdf: dict[str, Any] = {}
+        self._regions: tuple[str, ...] = ()
+        self._closed = False
+
+    # -- time --------------------------------------------------------------------------------
+    def _at(self, tick: int, time_s: float) -> None:
+        if tick != self._tick:
+            self._tick = tick
+            self.rec.set_time("tick", sequence=tick)
+            self.rec.set_time("sim_time", duration=time_s)
+
+    # -- hooks -------------------------------------------------------------------------------
+    def on_run_start(self, info: RunInfo) -> None:
+        self._regions = info.regions
+        self._at(0, 0.0)
+        self.rec.log("executive/state", rr.StateConfiguration(values=list(info.leaf_states)), static=True)
+        self.rec.log("executive/run", rr.TextLog(f"mission {info.mission} on {info.backend}"),
+                     rr.AnyValues(mission=info.mission, file=info.file, backend=info.backend,
+                                  seed=info.seed, rate_hz=info.rate_hz), static=True)
+
+    def on_transition(self, transition: TransitionInfo) -> None:
+        self._at(transition.tick, transition.time_s)
+        leaf = transition.active[0] if transition.active else transition.target
+        self.rec.log("executive/state", rr.StateChange(state=leaf))
+        for region in self._regions:
+            inside = [a for a in transition.active if a == region or a.startswith(region + "/")]
+            self.rec.log(f"executive/regions/{region}",
+                         rr.StateChange(state=inside[0]) if inside else rr.StateChange.cleared())
+        text = f"{transition.source} -> {transition.target}"
+        if transition.outcome:
+            text += f" [{transition.outcome}]"
+        if transition.reason:
+            text += f": {transition.reason}"
+        self.rec.log("executive/transitions", rr.TextLog(text, level="INFO"),
+                     rr.AnyValues(source=transition.source, target=transition.target,
+                                  event=transition.event, outcome=transition.outcome,
+                                  reason=transition.reason, active="|".join(transition.active)))
+
+    def on_tick(self, tick: int, time_s: float) -> None:
+        self._at(tick, time_s)
+
+    def on_log(self, level: str, text: str, state: str, tick: int, time_s: float) -> None:
+        self._at(tick, time_s)
+        self.rec.log("executive/log", rr.TextLog(f"{state}: {text}" if state else text, level=level.upper()))
+
+    def on_record(self, record: tm.Record, tick: int, time_s: float) -> None:
+        self._at(tick, time_s)
+        self._log_record(record)
+
+    def on_run_end(self, result: RunResult) -> None:
+        try:
+            self._at(result.ticks, result.sim_time_s)
+            self.rec.log("executive/state", rr.StateChange(state=result.outcome))
+            text = f"outcome {result.outcome} (exit code {result.exit_code})"
+            if result.failed_state:
+                text += f"; failing state {result.failed_state}: {result.failure}"
+            fields = {k: v for k, v in result.summary.items() if isinstance(v, (int, float, str, bool))}
+            self.rec.log("executive/result", rr.TextLog(text, level="INFO" if result.exit_code == 0 else "WARN"),
+                         rr.AnyValues(outcome=result.outcome, exit_code=result.exit_code,
+                                      failed_state=result.failed_state or "", failure=result.failure,
+                                      sim_time_s=result.sim_time_s, wall_time_s=result.wall_time_s,
+                                      ticks=result.ticks, preempted=result.preempted, **fields))
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Flush and disconnect (writes the file footer). Idempotent; blocks until flushed."""
+        if self._closed:
+            return
+        self._closed = True
+        self.rec.flush()
+        self.rec.disconnect()
+
+    # -- records -----------------------------------------------------------------------------
+    def _log_record(self, r: tm.Record) -> None:
+        log = self.rec.log
+        if isinstance(r, tm.Scalars):
+            if r.names and r.path not in self._series:
+                self._series.add(r.path)
+                log(r.path, rr.SeriesLines(names=list(r.names)), static=True)
+            log(r.path, rr.Scalars(np.asarray(r.values, dtype=np.float64)))
+        elif isinstance(r, tm.Transform):
+            m = np.asarray(r.matrix, dtype=np.float64)
+            log(r.path, rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3]))
+            if r.axis_length_m:
+                log(r.path, rr.TransformAxes3D(axis_length=r.axis_length_m))
+        elif isinstance(r, tm.Points3D):
+            log(r.path, rr.Points3D(r.positions, radii=r.radii_m, colors=_rgb(r.color_rgb)))
+        elif isinstance(r, tm.LineStrip3D):
+            log(r.path, rr.LineStrips3D([r.points], colors=_rgb(r.color_rgb)))
+        elif isinstance(r, tm.Box3D):
+            m = np.asarray(r.box2parent, dtype=np.float64)
+            log(r.path, rr.Boxes3D(half_sizes=[r.half_sizes_m], centers=[m[:3, 3]],
+                                   colors=_rgb(r.color_rgb), fill_mode="solid"),
+                rr.Transform3D(mat3x3=m[:3, :3]) if not np.allclose(m[:3, :3], np.eye(3)) else rr.Transform3D())
+        elif isinstance(r, tm.Image):
+            image = rr.Image(r.rgb)
+            log(r.path, image.compress(jpeg_quality=r.jpeg_quality) if r.jpeg_quality else image)
+        elif isinstance(r, tm.Pinhole):
+            log(r.path, rr.Pinhole(image_from_camera=r.camera_matrix, resolution=[r.width_px, r.height_px]))
+        elif isinstance(r, tm.Points2D):
+            log(r.path, rr.Points2D(r.positions_px, labels=list(r.labels) or None, colors=_rgb(r.color_rgb)))
+        elif isinstance(r, tm.LineStrips2D):
+            log(r.path, rr.LineStrips2D(list(r.strips_px), colors=_rgb(r.color_rgb)))
+        elif isinstance(r, tm.Text):
+            extra = [rr.AnyValues(**dict(r.fields))] if r.fields else []
+            log(r.path, rr.TextLog(r.text, level=r.level), *extra)
+        elif isinstance(r, tm.RobotModel):
+            self._log_urdf(r)
+        elif isinstance(r, tm.JointAngles):
+            self._log_joints(r)
+
+    def _log_urdf(self, r: tm.RobotModel) -> None:
+        if r.package_root:
+            os.environ["ROS_PACKAGE_PATH"] = r.package_root
+        tree = rr.urdf.UrdfTree.from_file_path(r.urdf_file, entity_path_prefix=r.path)
+        tree.log_urdf_to_recording(self.rec)
+        self._urdf[r.path] = {j.name: j for j in tree.joints() if j.joint_type != "fixed"}
+
+    def _log_joints(self, r: tm.JointAngles) -> None:
+        joints = self._urdf.get(r.path)
+        if joints is None:
+            return
+        for name, value in r.angles.items():
+            joint = joints.get(name)
+            if joint is not None:
+                self.rec.log(f"{r.path}/joint_transforms", joint.compute_transform(float(value), clamp=False))
+
+
+def read_rows(path: str | Path, entity: str, static: bool = False) -> list[dict[str, Any]]:
+    """Rows logged on ``entity`` in a recording (read with ``RrdReader``), sorted by tick.
+
+    Each row maps column names to values: ``tick`` (int), ``sim_time`` (s), ``log_time`` (s
+    since the epoch), component columns by their name (``TextLog:text``; ``AnyValues`` fields
+    by field name). Single-element lists are unwrapped. Works without a footer (streams).
+    """
+    import pyarrow as pa
+
+    reader = rr.chunk.RrdReader(str(path))
+    rows: list[dict[str, Any]] = []
+    for chunk in reader.stream().filter(content=entity, is_static=static).to_chunks():
+        batch = chunk.to_record_batch()
+        cols: dict[str, list[Any]] = {}
+        for name, column in zip(batch.schema.names, batch.columns, strict=True):
+            if name.startswith("rerun.controls"):
+                continue
+            if pa.types.is_timestamp(column.type) or pa.types.is_duration(column.type):
+                cols[name] = [None if v is None else v / 1e9 for v in column.cast(pa.int64()).to_pylist()]
+            else:
+                cols[name] = column.to_pylist()
+        for i in range(batch.num_rows):
+            row = {}
+            for name, values in cols.items():
+                value = values[i]
+                if isinstance(value, list) and len(value) == 1:
+                    value = value[0]
+                row[name] = value
+            rows.append(row)
+    rows.sort(key=lambda row: (row.get("tick") or 0, row.get("log_time") or 0))
+    return rows

@@ -1,0 +1,60 @@
+"""Pieces every backend adapter shares: limits conversion and robot telemetry."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from executive import telemetry as tm
+from executive.mission import LimitsSpec
+from hardware.assets import robot_data_share_dir, ur5_urdf_for_pybullet
+from hardware.interface import RobotState, SafetyLimits
+from hardware.kinematics import JOINT_NAMES
+
+ROBOT_ENTITY = "world/robot"
+
+
+def safety_limits(spec: LimitsSpec) -> SafetyLimits:
+    """The hardware layer's limits from the mission's ``limits`` section."""
+    return SafetyLimits(
+        max_tcp_speed_mps=spec.max_speed_mps,
+        max_tcp_accel_mps2=spec.max_accel_mps2,
+        max_tcp_angular_speed_radps=spec.max_angular_speed_radps,
+        max_joint_speed_radps=spec.max_joint_speed_radps,
+        max_force_n=spec.max_force_n,
+        max_torque_nm=spec.max_torque_nm,
+        workspace_min_m=tuple(spec.workspace_m.min_m),
+        workspace_max_m=tuple(spec.workspace_m.max_m),
+    )
+
+
+def robot_model_records(limits: SafetyLimits) -> list[tm.Record]:
+    """Static records: the UR5 URDF and the workspace box."""
+    import numpy as np
+
+    lo, hi = np.asarray(limits.workspace_min_m), np.asarray(limits.workspace_max_m)
+    box2world = np.eye(4)
+    box2world[:3, 3] = (lo + hi) / 2
+    return [
+        tm.RobotModel(ROBOT_ENTITY, str(ur5_urdf_for_pybullet()), str(robot_data_share_dir())),
+        tm.Box3D("world/workspace", tuple((hi - lo) / 2), box2world, color_rgb=(60, 60, 70)),
+    ]
+
+
+class RobotTelemetry:
+    """Per-tick records of a robot: wrench every tick; joints and TCP every ``every`` ticks."""
+
+    def __init__(self, every: int = 5) -> None:
+        self.every = max(1, every)
+
+    def records(self, tick: int, state: RobotState) -> Sequence[tm.Record]:
+        w = state.wrench_tcp
+        out: list[tm.Record] = [
+            tm.Scalars("plots/force_n", w[:3], ("Fx", "Fy", "Fz")),
+            tm.Scalars("plots/torque_nm", w[3:], ("Mx", "My", "Mz")),
+        ]
+        if tick % self.every == 0:
+            out.append(tm.JointAngles(ROBOT_ENTITY, dict(zip(JOINT_NAMES, map(float, state.q_rad), strict=True))))
+            out.append(tm.Transform("world/tcp", state.tcp2base, axis_length_m=0.05))
+            out.append(tm.Points3D("world/tcp_path", state.tcp2base[:3, 3][None, :], radii_m=0.0015,
+                                   color_rgb=(255, 200, 0)))
+        return out

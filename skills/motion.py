@@ -1,0 +1,122 @@
+"""Generic motion skills: joint moves, moves to a pose, relative (optionally guarded) moves."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import model_validator
+from scipy.spatial.transform import Rotation
+
+from executive.params import param
+from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from hardware.interface import MotionStatus
+from skills.common import Vec3, Vec6, force_norm, motion_done, stop_if_moving
+
+
+class _Motion(Skill):  # type: ignore[type-arg]
+    """Shared tick/stop of skills that send one motion command in ``start``."""
+
+    outcomes = ("succeeded",)
+
+    def tick(self, ctx: SkillContext) -> Status:
+        return motion_done(ctx.robot.state(), self.name) or RUNNING
+
+    def stop(self, ctx: SkillContext) -> None:
+        stop_if_moving(ctx.robot)
+
+
+class MoveJointsParams(SkillParams):
+    q_rad: Vec6 = param(unit="rad", doc="target joint angles (shoulder pan ... wrist 3)")
+    speed_radps: float = param(0.5, unit="rad/s", gt=0, le=3.14, doc="joint speed")
+    accel_radps2: float = param(1.0, unit="rad/s^2", gt=0, le=20, doc="joint acceleration")
+
+
+class MoveJoints(_Motion):
+    """Move to a joint posture (joint-space move)."""
+
+    name = "move_joints"
+    Params = MoveJointsParams
+
+    def start(self, ctx: SkillContext) -> None:
+        p = self.params
+        ctx.robot.move_joints(np.asarray(p.q_rad, float), p.speed_radps, p.accel_radps2)
+
+
+class MoveToPoseParams(SkillParams):
+    position_m: Vec3 | None = param(None, unit="m", doc="target TCP position in base")
+    rotvec_rad: Vec3 | None = param(None, unit="rad", doc="target TCP orientation (rotation vector) in base")
+    pose_key: str | None = param(None, doc="blackboard key holding the target pose (4x4, base)")
+    offset_m: Vec3 = param((0.0, 0.0, 0.0), unit="m", doc="offset applied in the target frame")
+    speed_mps: float = param(0.1, unit="m/s", gt=0, le=1.0, doc="TCP speed")
+    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=10, doc="TCP acceleration")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> MoveToPoseParams:
+        absolute = self.position_m is not None
+        if absolute == (self.pose_key is not None):
+            raise ValueError("expected either position_m (with optional rotvec_rad) or pose_key, found "
+                             + ("both" if absolute else "neither"))
+        if self.rotvec_rad is not None and not absolute:
+            raise ValueError("rotvec_rad goes with position_m, not with pose_key")
+        return self
+
+
+class MoveToPose(_Motion):
+    """Straight-line TCP move to a pose given in the params or read from the blackboard."""
+
+    name = "move_to_pose"
+    Params = MoveToPoseParams
+
+    @classmethod
+    def blackboard_reads(cls, params: MoveToPoseParams) -> frozenset[str]:  # type: ignore[override]
+        return frozenset([params.pose_key]) if params.pose_key else frozenset()
+
+    def start(self, ctx: SkillContext) -> None:
+        p = self.params
+        if p.pose_key is not None:
+            target = np.asarray(ctx.blackboard[p.pose_key], float)
+        else:
+            target = ctx.robot.state().tcp2base.copy()
+            target[:3, 3] = p.position_m
+            if p.rotvec_rad is not None:
+                target[:3, :3] = Rotation.from_rotvec(p.rotvec_rad).as_matrix()
+        target = target.copy()
+        target[:3, 3] += target[:3, :3] @ np.asarray(p.offset_m)
+        ctx.robot.move_linear(target, p.speed_mps, p.accel_mps2)
+
+
+class MoveRelativeParams(SkillParams):
+    offset_m: Vec3 = param(unit="m", doc="translation to add")
+    frame: Literal["tcp", "base"] = param("tcp", doc="frame the offset is expressed in")
+    speed_mps: float = param(0.05, unit="m/s", gt=0, le=1.0, doc="TCP speed")
+    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=10, doc="TCP acceleration")
+    stop_on_force_n: float | None = param(None, unit="N", gt=0, le=500,
+                                          doc="end with 'contact' when |F| exceeds this (guarded move)")
+
+
+class MoveRelative(_Motion):
+    """Straight-line move by an offset in the TCP or base frame; optionally guarded: ends
+    'contact' when the force passes ``stop_on_force_n``."""
+
+    name = "move_relative"
+    Params = MoveRelativeParams
+    outcomes = ("succeeded", "contact")
+
+    def start(self, ctx: SkillContext) -> None:
+        p = self.params
+        target = ctx.robot.state().tcp2base.copy()
+        offset = np.asarray(p.offset_m, float)
+        target[:3, 3] += target[:3, :3] @ offset if p.frame == "tcp" else offset
+        ctx.robot.move_linear(target, p.speed_mps, p.accel_mps2, stop_on_force_n=p.stop_on_force_n)
+
+    def tick(self, ctx: SkillContext) -> Status:
+        state = ctx.robot.state()
+        guard = self.params.stop_on_force_n
+        if state.motion is MotionStatus.STOPPED and guard is not None:
+            force = force_norm(state)
+            return Done("contact", f"|F| = {force:.1f} N passed {guard:g} N")
+        done = motion_done(state, self.name)
+        if done is not None and done.outcome == FAILED:
+            return done
+        return done or RUNNING
