@@ -15,7 +15,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+import pinocchio as pin
+from scipy.spatial.transform import Rotation
 
 from hardware.transforms import FloatArray
 
@@ -93,23 +94,26 @@ class LinearPath:
         self.start = np.asarray(start, float).copy()
         self.goal = np.asarray(goal, float).copy()
         self.delta_m = self.goal[:3, 3] - self.start[:3, 3]
-        rots = Rotation.from_matrix(np.stack([self.start[:3, :3], self.goal[:3, :3]]))
-        self._slerp = Slerp([0.0, 1.0], rots)
-        self.angle_rad = float((rots[0].inv() * rots[1]).magnitude())
+        rel = self.start[:3, :3].T @ self.goal[:3, :3]
+        # slerp: R(u) = R0 exp(u w_local), w_local = log(R0^T R1), the shortest rotation
+        self._w_local = Rotation.from_matrix(rel).as_rotvec()
+        self._w_base = self.start[:3, :3] @ self._w_local
+        self.angle_rad = float(np.linalg.norm(self._w_local))
         self.length = max(float(np.linalg.norm(self.delta_m)), self.angle_rad * lin_per_rad_m)
 
     def pose(self, u: float) -> FloatArray:
         """Pose (4, 4) at path parameter ``u`` (clamped to [0, 1])."""
         u = min(max(u, 0.0), 1.0)
         out = np.eye(4)
-        out[:3, :3] = self._slerp([u]).as_matrix()[0]
+        out[:3, :3] = self.start[:3, :3] @ pin.exp3(u * self._w_local)
         out[:3, 3] = self.start[:3, 3] + u * self.delta_m
+        if u == 1.0:
+            out[:3, :3] = self.goal[:3, :3]
         return out
 
     def twist(self, u_rate: float) -> FloatArray:
         """TCP twist ``[v, w]`` (6,) in ``base`` for a path-parameter rate ``du/dt`` (1/s)."""
-        rotvec = (Rotation.from_matrix(self.goal[:3, :3] @ self.start[:3, :3].T)).as_rotvec()
-        return np.concatenate([self.delta_m * u_rate, rotvec * u_rate])
+        return np.concatenate([self.delta_m * u_rate, self._w_base * u_rate])
 
 
 class JointPath:

@@ -77,7 +77,7 @@ class SocketSettings(_Model):
     chamfer_m: float = Field(
         0.0015, ge=0.0, le=0.005, description="45-degree entry chamfer, radial width = depth, m"
     )
-    sides: int = Field(12, ge=8, le=32, description="polygon sides approximating a round hole")
+    sides: int = Field(8, ge=8, le=32, description="polygon sides approximating a round hole")
     face_radius_m: float = Field(0.065, ge=0.04, le=0.2, description="housing face radius, m")
     friction: float = Field(0.3, ge=0.0, le=2.0, description="lateral friction of the housing")
 
@@ -98,7 +98,7 @@ class CoverSettings(_Model):
         0.05, ge=0.0, le=1.0, description="largest torque the detent resists with, N m"
     )
     damping_nms: float = Field(0.001, ge=0.0, le=0.1, description="hinge viscous damping")
-    toggle_deg: float = Field(40.0, ge=10.0, le=80.0, description="over-centre angle, deg")
+    toggle_deg: float = Field(30.0, ge=10.0, le=80.0, description="over-centre angle, deg")
     open_deg: float = Field(105.0, ge=85.0, le=150.0, description="open stop angle, deg")
     friction: float = Field(0.8, ge=0.0, le=2.0, description="lateral friction of the plate")
     mass_kg: float = Field(0.02, gt=0.0, le=0.5, description="plate mass, kg")
@@ -162,7 +162,7 @@ class FtSettings(_Model):
 class MountSettings(_Model):
     """Compliant plug mount: 3 prismatic + 2 tilt joints driven by explicit spring-dampers."""
 
-    lateral_stiffness_npm: float = Field(8000.0, ge=500.0, le=1e6, description="x and y, N/m")
+    lateral_stiffness_npm: float = Field(15000.0, ge=500.0, le=1e6, description="x and y, N/m")
     axial_stiffness_npm: float = Field(20000.0, ge=1000.0, le=1e6, description="z, N/m")
     tilt_stiffness_nmprad: float = Field(300.0, ge=5.0, le=1e5, description="about x, y")
     damping_ratio: float = Field(0.7, ge=0.05, le=2.0, description="of each spring")

@@ -10,6 +10,7 @@ physics rate. Measured state (joints, F/T with noise) is sampled once per tick.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -74,34 +75,35 @@ class SimRobot(Robot):
         q_to = self.engine.advance(t1).copy()
         qd_to = (q_to - q_from) / (t1 - t0)
         frozen = self.engine.status is MotionStatus.PROTECTIVE_STOP
+        f_lim2 = self._limits.max_force_n ** 2
+        m_lim2 = self._limits.max_torque_nm ** 2
+        guard = self.engine.guard_force_n
+        g2 = math.inf if guard is None else guard * guard
+        zero6 = [0.0] * 6
+        qd_list = qd_to.tolist()
         q_k = q_from
         for k in range(1, n_substeps + 1):
             if not frozen:
                 q_k = q_from + (k / n_substeps) * (q_to - q_from)
             p.setJointMotorControlArray(
                 self.body, self.arm_ids, p.POSITION_CONTROL, targetPositions=q_k.tolist(),
-                targetVelocities=(qd_to if not frozen else np.zeros(6)).tolist(),
+                targetVelocities=zero6 if frozen else qd_list,
                 forces=self._effort, positionGains=self._kp, velocityGains=self._kd,
                 physicsClientId=self.client)
             self.tool.substep()
             step_fn()
             if frozen:
                 continue
-            wrench = self.tool.wrench_tcp() - self._offset
-            msg = lim.wrench_violation(self._limits, wrench)
-            t_k = t0 + k * self.dt
-            if msg:
-                self.engine.protective_stop(msg)
+            w = self.tool.wrench_tcp() - self._offset
+            f2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+            if f2 > f_lim2 or w[3] * w[3] + w[4] * w[4] + w[5] * w[5] > m_lim2:
+                self.engine.protective_stop(lim.wrench_violation(self._limits, w) or "F/T limit")
                 self.engine.hold_at(q_k)
                 frozen = True
-                continue
-            guard = self.engine.guard_force_n
-            if guard is not None:
-                force = float(np.linalg.norm(wrench[:3]))
-                if force > guard:
-                    self.engine.guard_stop(t_k, force)
-                    self.engine.hold_at(q_k)
-                    frozen = True
+            elif f2 > g2:
+                self.engine.guard_stop(t0 + k * self.dt, math.sqrt(f2))
+                self.engine.hold_at(q_k)
+                frozen = True
         self._q_sent = q_k.copy()
         self.time_s = t1
         self._q, self._qd = self._read_joints()

@@ -84,9 +84,15 @@ def housing_shapes(cfg: CellConfig) -> list[Shape]:
     seat = 2 * r_wall * 1.05
     shapes.append(Shape("box", np_pose(None, (0, 0, sk.depth_m + 0.0025)), (seat, seat, 0.005),
                         rgba=(0.5, 0.45, 0.1, 1.0)))
-    # car body panel behind the housing face
-    shapes.append(Shape("box", np_pose(None, (0, 0, PANEL_SETBACK_M + 0.005)), (0.9, 0.7, 0.01),
-                        rgba=PANEL_RGBA))
+    # car body panel behind the housing face: four plates around a square opening
+    half_w, half_h, hole = 0.45, 0.35, r_face
+    for sx in (-1, 1):
+        shapes.append(Shape("box", np_pose(None, (sx * (hole + half_w) / 2,
+                                                  0, PANEL_SETBACK_M + 0.005)),
+                            (half_w - hole, 2 * half_h, 0.01), rgba=PANEL_RGBA))
+        shapes.append(Shape("box", np_pose(None, (0, sx * (hole + half_h) / 2,
+                                                  PANEL_SETBACK_M + 0.005)),
+                            (2 * hole, half_h - hole, 0.01), rgba=PANEL_RGBA))
     # housing body between face and panel (visual only: it sits behind the face ring)
     shapes.append(Shape("cylinder", np_pose(None, (0, 0, (face_z + PANEL_SETBACK_M) / 2)),
                         (r_face, PANEL_SETBACK_M - face_z), rgba=HOUSING_RGBA, collide=False))

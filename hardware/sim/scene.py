@@ -102,8 +102,11 @@ def build_scene(cfg: CellConfig, scenario: Scenario) -> Scene:
                                 physicsClientId=client)
     robot_path = write_cached("cell_robot", ".urdf",
                               robot_urdf_text(cfg, scenario.camera2flange).encode())
+    # implicit cylinders: URDF cylinders otherwise become convex hulls with a collision margin
+    # of about a millimetre, which does not fit a 0.4 mm clearance
     robot = p.loadURDF(str(robot_path), useFixedBase=True, baseOrientation=ROBOT_BASE_Q_XYZW,
-                       flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
+                       flags=p.URDF_USE_INERTIA_FROM_FILE | p.URDF_USE_IMPLICIT_CYLINDER,
+                       physicsClientId=client)
     joints, links = _link_maps(client, robot)
     # tag texture and quad mesh
     tg = cfg.tag

@@ -109,7 +109,8 @@ class CompliantTool:
         self.alpha = 1.0 - math.exp(-2 * math.pi * cfg.ft.filter_cutoff_hz * dt_s)
         # the reading's reference point is the sensor COM; axes are the flange's
         self.tcp_in_sensor_m = tcp2flange_nominal(cfg)[:3, 3] - np.array([0, 0, SENSOR_COM_Z_M])
-        self._shift = -skew(self.tcp_in_sensor_m)
+        self._to_tcp = np.eye(6)
+        self._to_tcp[3:, :3] = -skew(self.tcp_in_sensor_m)  # M_tcp = M_s - r x F
         p.enableJointForceTorqueSensor(robot, self.ft_id, True, physicsClientId=client)
         p.setJointMotorControlArray(robot, self.mount_ids, p.VELOCITY_CONTROL,
                                     forces=[0.0] * 5, physicsClientId=client)
@@ -121,24 +122,22 @@ class CompliantTool:
         """Read the mount joints and the sensor joint, apply the spring torques for the next
         physics step and update the low-passed sensor-frame reading. ~15 us."""
         states = p.getJointStates(self.robot, self._read_ids, physicsClientId=self.client)
-        q = np.fromiter((s[0] for s in states[:5]), float, 5)
-        qd = np.fromiter((s[1] for s in states[:5]), float, 5)
+        q = np.array([s[0] for s in states[:5]])
+        qd = np.array([s[1] for s in states[:5]])
         self.mount_q = q
-        tau = -self.stiffness * q - self.damping * qd
+        tau = -(self.stiffness * q + self.damping * qd)
         p.setJointMotorControlArray(self.robot, self.mount_ids, p.TORQUE_CONTROL,
                                     forces=tau.tolist(), physicsClientId=self.client)
         # reaction = load the flange side exerts on the tool; the sensor reports the load on
         # the tool (environment + gravity + inertia): the negative of it.
-        raw = -np.asarray(states[5][2], float)
+        raw = np.array(states[5][2])
         if not self._primed:
-            self.filtered_sensor, self._primed = raw, True
+            self.filtered_sensor, self._primed = -raw, True
         else:
-            self.filtered_sensor += self.alpha * (raw - self.filtered_sensor)
+            self.filtered_sensor -= self.alpha * (raw + self.filtered_sensor)
 
     def wrench_tcp(self, with_bias: bool = True) -> FloatArray:
         """Filtered reading as ``[F, M]`` (6,) on the tool in the nominal TCP frame, torque
         about the TCP origin (sensor and TCP axes are parallel), plus the bias."""
-        f = self.filtered_sensor[:3]
-        m = self.filtered_sensor[3:] + self._shift @ f
-        out = np.concatenate([f, m])
+        out = self._to_tcp @ self.filtered_sensor
         return out + self.bias if with_bias else out
