@@ -1,0 +1,134 @@
+"""ArUco marker detector (OpenCV ``cv2.aruco``) with the same result type as the feature detector.
+
+Marker corners (OpenCV order: top-left, top-right, bottom-right, bottom-left of the marker as
+printed) are the tag corners A, B, C, D, so the tag frame is the one of
+:mod:`perception.tag.types` (origin at A, not at the marker centre as in OpenCV's own pose
+helpers). ``marker_size_mm`` is the side of the black square. The four corners are refined by
+ECC against the marker's own image (``generateImageMarker``) inside a white quiet zone one bit
+wide (print markers with at least that margin; with ``refine=False`` OpenCV's sub-pixel corners
+are used as they are) and the pose is solved from a grid
+through the refined homography, like the feature detector's.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from perception.camera import CameraIntrinsics
+from perception.errors import InvalidInput, NotFoundReason, TagNotFound
+from perception.images import as_grey
+from perception.tag.estimate import PoseFromHomography
+from perception.tag.homography import check_homography, template_corners_px, transfer_rms_px
+from perception.tag.refine import EccRefiner
+from perception.tag.roi import clip_box, roi_from_prediction
+from perception.tag.types import TagDetection, TagGeometry, TemplateMatch
+from perception.tag.undistort import Undistorter
+
+_MARKER_TEMPLATE_PX = 240
+
+
+def aruco_dictionary(name: str) -> cv2.aruco.Dictionary:
+    """A predefined dictionary by name, e.g. ``"DICT_4X4_50"``."""
+    key = name.upper()
+    if not key.startswith("DICT_") or not hasattr(cv2.aruco, key):
+        raise InvalidInput(f"aruco dictionary: unknown name {name!r} (e.g. DICT_4X4_50, DICT_6X6_250, DICT_APRILTAG_36h11)")
+    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, key))
+
+
+class ArucoTagDetector:
+    """Finds one ArUco marker and returns its pose.
+
+    Args:
+        marker_size_mm: side of the marker's black square, mm.
+        marker_id: the id to accept (None: the first marker found, in OpenCV's order).
+        dictionary: predefined dictionary name.
+        refine: ECC refinement against the rendered marker (off: OpenCV's sub-pixel corners).
+        max_reprojection_error_px: reject poses whose corner RMS reprojection error exceeds it.
+        max_rotation_std_deg: with ``refine=False`` only: reject poses whose rotation standard
+            deviation predicted from the four corners exceeds it.
+    """
+
+    def __init__(
+        self,
+        marker_size_mm: float = 24.0,
+        marker_id: int | None = None,
+        dictionary: str = "DICT_4X4_50",
+        refine: bool = True,
+        max_reprojection_error_px: float = 2.0,
+        max_rotation_std_deg: float = 1.0,
+    ) -> None:
+        self.name = "aruco"
+        self.geometry = TagGeometry(marker_size_mm, marker_size_mm)
+        self.marker_id = marker_id
+        self.dictionary_name = dictionary
+        self._dictionary = aruco_dictionary(dictionary)
+        parameters = cv2.aruco.DetectorParameters()
+        parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        self._detector = cv2.aruco.ArucoDetector(self._dictionary, parameters)
+        self._template_size_px = (_MARKER_TEMPLATE_PX, _MARKER_TEMPLATE_PX)
+        self._pad_px = _MARKER_TEMPLATE_PX // (self._dictionary.markerSize + 2)
+        self._refine = refine
+        self._pose = PoseFromHomography(self.geometry, self._template_size_px, max_reprojection_error_px,
+                                        require_refinement=refine, max_rotation_std_deg=max_rotation_std_deg)
+        self._undistorter = Undistorter()
+        self._refiners: dict[int, EccRefiner] = {}
+
+    def marker_image(self, marker_id: int, side_px: int = _MARKER_TEMPLATE_PX) -> NDArray[np.uint8]:
+        """The marker as printed (black square edge to edge), uint8, shape (side_px, side_px)."""
+        return cv2.aruco.generateImageMarker(self._dictionary, marker_id, side_px, borderBits=1)
+
+    def detect(
+        self,
+        image: NDArray,
+        camera: CameraIntrinsics,
+        roi_px: ArrayLike | None = None,
+        predicted_tag2camera: ArrayLike | None = None,
+    ) -> TagDetection:
+        """Locate the marker; arguments as :meth:`FeatureTagDetector.detect`.
+
+        Raises:
+            TagNotFound: NO_MARKER, DEGENERATE_HOMOGRAPHY or REPROJECTION_ERROR.
+        """
+        grey = self._undistorter.apply(as_grey(image), camera)
+        box = None
+        if roi_px is not None:
+            box = clip_box(roi_px, camera.image_size_px)
+        elif predicted_tag2camera is not None:
+            box = roi_from_prediction(predicted_tag2camera, camera, self.geometry)
+        x0, y0 = (box[0], box[1]) if box is not None else (0, 0)
+        region = grey if box is None else grey[box[1]:box[3], box[0]:box[2]]
+        corners_list, ids, _ = self._detector.detectMarkers(region)
+        if ids is None or len(ids) == 0:
+            raise TagNotFound(NotFoundReason.NO_MARKER, f"no {self.dictionary_name} marker in the {'region of interest' if box else 'image'}")
+        found = [int(i) for i in np.asarray(ids).ravel()]
+        if self.marker_id is not None and self.marker_id not in found:
+            raise TagNotFound(NotFoundReason.NO_MARKER, f"marker id {self.marker_id} not seen (found ids {found})")
+        index = found.index(self.marker_id) if self.marker_id is not None else 0
+        marker_id = found[index]
+        corners = np.asarray(corners_list[index], dtype=np.float64).reshape(4, 2) + np.array([x0, y0])
+        template_corners = template_corners_px(self._template_size_px)
+        homography = cv2.getPerspectiveTransform(template_corners.astype(np.float32), corners.astype(np.float32)).astype(np.float64)
+        check_homography(homography, self._template_size_px)
+        match = TemplateMatch(homography, corners, 4, 4, 0.0, False, roi_px=box,
+                              template_points_px=template_corners, image_points_px=corners)
+        if self._refine:
+            pad = self._pad_px
+            from_padded = np.array([[1.0, 0.0, -pad], [0.0, 1.0, -pad], [0.0, 0.0, 1.0]])
+            refined = self._refiner_for(marker_id).refine(grey, homography @ from_padded)
+            if refined is not None:
+                refined_h = refined.homography @ np.linalg.inv(from_padded)
+                refined_h /= refined_h[2, 2]
+                refined_corners = check_homography(refined_h, self._template_size_px)
+                match = TemplateMatch(refined_h, refined_corners, 4, 4, transfer_rms_px(refined_h, template_corners, corners),
+                                      True, refined.correlation, box, template_points_px=template_corners, image_points_px=corners)
+        return self._pose(match, camera, self.name, marker_id)
+
+    def _refiner_for(self, marker_id: int) -> EccRefiner:
+        """ECC against the marker inside a white quiet zone of one bit (the printing rule)."""
+        if marker_id not in self._refiners:
+            padded = cv2.copyMakeBorder(self.marker_image(marker_id), self._pad_px, self._pad_px, self._pad_px, self._pad_px,
+                                        cv2.BORDER_CONSTANT, value=255)
+            self._refiners[marker_id] = EccRefiner(padded)
+        return self._refiners[marker_id]
