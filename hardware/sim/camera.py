@@ -66,11 +66,17 @@ def render_rgb(client: int, intr: CameraIntrinsics, camera2base: FloatArray, nea
 
 
 def add_noise(image: NDArray[np.uint8], std_dn: float, rng: np.random.Generator) -> NDArray[np.uint8]:
-    """Add Gaussian pixel noise (std in digital numbers), clip to [0, 255]."""
+    """Add Gaussian pixel noise (std in digital numbers, one draw per pixel shared by the
+    three channels, i.e. luminance noise), round and clip to [0, 255]."""
     if std_dn <= 0:
         return image
-    noisy = image.astype(np.float32) + rng.normal(0.0, std_dn, image.shape).astype(np.float32)
-    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+    noise = rng.standard_normal(image.shape[:2], dtype=np.float32)
+    noise *= std_dn
+    noisy = image.astype(np.float32)
+    noisy += noise[:, :, None]
+    np.rint(noisy, out=noisy)
+    np.clip(noisy, 0, 255, out=noisy)
+    return noisy.astype(np.uint8)
 
 
 def project_points(intr: CameraIntrinsics, points_camera: FloatArray) -> FloatArray:

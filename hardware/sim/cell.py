@@ -128,8 +128,14 @@ class ChargingCell:
 
     @property
     def urdf_path(self) -> Path:
-        """URDF of the robot with its tool (absolute mesh paths)."""
+        """URDF of the robot with its tool as simulated (absolute mesh paths; the arm drawn
+        with its collision meshes)."""
         return self.scene.robot_urdf_path
+
+    @property
+    def display_urdf_path(self) -> Path:
+        """Same robot with the detailed DAE visuals (for a viewer such as Rerun)."""
+        return self.scene.display_urdf_path
 
     @property
     def port_urdf_path(self) -> Path:

@@ -123,12 +123,12 @@ class CameraSettings(_Model):
 
     width_px: int = Field(640, ge=64, le=2048)
     height_px: int = Field(480, ge=48, le=2048)
-    fx_px: float = Field(540.0, gt=50.0, description="focal length x, px")
-    fy_px: float = Field(540.0, gt=50.0, description="focal length y, px")
+    fx_px: float = Field(600.0, gt=50.0, description="focal length x, px")
+    fy_px: float = Field(600.0, gt=50.0, description="focal length y, px")
     cx_px: float | None = Field(None, description="principal point x, px (None: image centre)")
     cy_px: float | None = Field(None, description="principal point y, px (None: image centre)")
     camera2flange: PoseSettings = Field(
-        PoseSettings(xyz_m=(0.045, 0.0915, 0.17), rpy_deg=(8.0, -3.0, 180.0)),
+        PoseSettings(xyz_m=(0.045, 0.0915, 0.17), rpy_deg=(-15.0, 6.5, 178.0)),
         description="camera optical frame in the flange frame (cf. the paper's calibration)",
     )
     near_m: float = Field(0.02, gt=0.0, description="near clip plane, m")

@@ -48,8 +48,9 @@ def _rot_z(angle: float) -> FloatArray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def housing_shapes(cfg: CellConfig) -> list[Shape]:
-    """Collision + visual boxes of the housing in the port frame."""
+def housing_shapes(cfg: CellConfig, visual_mesh: str | None = None) -> list[Shape]:
+    """Collision boxes of the housing in the port frame; with ``visual_mesh`` (an OBJ from
+    :func:`housing_visual_obj`) the boxes are collision-only and the mesh is the visual."""
     sk = cfg.socket
     n = hole_sides(cfg)
     r_in = hole_inradius_m(cfg)
@@ -81,9 +82,14 @@ def housing_shapes(cfg: CellConfig) -> list[Shape]:
             size = (c * math.sqrt(2), 2 * (r_in + c + t) * tan_half * 1.02, t)
             shapes.append(Shape("box", np_pose(rot_c, mid + n_mat * t / 2), size,
                                 rgba=HOUSING_RGBA))
+    if visual_mesh:
+        for sh in shapes:
+            sh.visual = False
+        shapes.append(Shape("mesh", np.eye(4), filename=visual_mesh, rgba=HOUSING_RGBA,
+                            collide=False))
     seat = 2 * r_wall * 1.05
     shapes.append(Shape("box", np_pose(None, (0, 0, sk.depth_m + 0.0025)), (seat, seat, 0.005),
-                        rgba=(0.5, 0.45, 0.1, 1.0)))
+                        rgba=(0.5, 0.45, 0.1, 1.0), visual=not visual_mesh))
     # car body panel behind the housing face: four plates around a square opening
     half_w, half_h, hole = 0.45, 0.35, r_face
     for sx in (-1, 1):
@@ -93,10 +99,54 @@ def housing_shapes(cfg: CellConfig) -> list[Shape]:
         shapes.append(Shape("box", np_pose(None, (0, sx * (hole + half_h) / 2,
                                                   PANEL_SETBACK_M + 0.005)),
                             (2 * hole, half_h - hole, 0.01), rgba=PANEL_RGBA))
-    # housing body between face and panel (visual only: it sits behind the face ring)
-    shapes.append(Shape("cylinder", np_pose(None, (0, 0, (face_z + PANEL_SETBACK_M) / 2)),
-                        (r_face, PANEL_SETBACK_M - face_z), rgba=HOUSING_RGBA, collide=False))
+    # dark backing behind the panel opening (visual only)
+    shapes.append(Shape("box", np_pose(None, (0, 0, PANEL_SETBACK_M + 0.03)), (0.2, 0.2, 0.002),
+                        rgba=(0.05, 0.05, 0.06, 1.0), collide=False))
     return shapes
+
+
+def housing_visual_obj(cfg: CellConfig, segments_per_side: int = 4) -> str:
+    """OBJ text of the housing's visible surfaces in the port frame, drawn once each (the
+    collision boxes overlap, which would triple TinyRenderer's fill cost): the face annulus
+    (z = 0), the chamfer, the bore, the seat and the outer rim. Faces are emitted with both
+    windings."""
+    sk = cfg.socket
+    n = hole_sides(cfg)
+    r_in = hole_inradius_m(cfg)
+    c = sk.chamfer_m
+    m = n * segments_per_side
+    ang = np.linspace(0.0, 2 * np.pi, m, endpoint=False) + np.pi / n
+
+    def polygon(inradius: float) -> FloatArray:
+        # points on the polygon of the given inradius, sampled at the angles ``ang``
+        side = np.floor((ang + np.pi / n) / (2 * np.pi / n)) * (2 * np.pi / n)
+        radius = inradius / np.cos(ang - side)
+        return np.column_stack([radius * np.cos(ang), radius * np.sin(ang)])
+
+    rings = [  # (xy points, z)
+        (np.column_stack([sk.face_radius_m * np.cos(ang), sk.face_radius_m * np.sin(ang)]),
+         PANEL_SETBACK_M),
+        (np.column_stack([sk.face_radius_m * np.cos(ang), sk.face_radius_m * np.sin(ang)]), 0.0),
+        (polygon(r_in + c), 0.0),
+        (polygon(r_in), c),
+        (polygon(r_in), sk.depth_m),
+    ]
+    lines = ["# housing visual"]
+    for xy, z in rings:
+        lines.extend(f"v {x:.6g} {y:.6g} {z:.6g}" for x, y in xy)
+    lines.append(f"v 0 0 {sk.depth_m:.6g}")
+    centre = len(rings) * m + 1
+    faces = []
+    for r in range(len(rings) - 1):
+        for i in range(m):
+            a, b = r * m + i + 1, r * m + (i + 1) % m + 1
+            faces += [(a, b, b + m), (a, b + m, a + m)]
+    last = (len(rings) - 1) * m
+    faces += [(last + i + 1, last + (i + 1) % m + 1, centre) for i in range(m)]
+    for f in faces:
+        lines.append("f {} {} {}".format(*f))
+        lines.append("f {} {} {}".format(f[0], f[2], f[1]))
+    return "\n".join(lines) + "\n"
 
 
 def tag2cover_closed(cfg: CellConfig) -> FloatArray:
@@ -108,7 +158,8 @@ def tag2cover_closed(cfg: CellConfig) -> FloatArray:
                           tg.center_xy_m[1] - tg.size_m[1] / 2 - py, front_z))
 
 
-def port_urdf_text(cfg: CellConfig, detent_torque_nm: float, tag_mesh_path: str) -> str:
+def port_urdf_text(cfg: CellConfig, detent_torque_nm: float, tag_mesh_path: str,
+                   housing_mesh_path: str | None = None) -> str:
     """URDF of the port: ``housing`` (fixed base), ``cover`` (revolute ``cover_hinge``) and
     ``tag`` (visual quad fixed to the cover)."""
     cv = cfg.cover
@@ -120,7 +171,8 @@ def port_urdf_text(cfg: CellConfig, detent_torque_nm: float, tag_mesh_path: str)
     tag = Link("tag", 1e-4, None, (1e-9, 1e-9, 1e-9),
                [Shape("mesh", np.eye(4), filename=tag_mesh_path, rgba=(1, 1, 1, 1),
                       collide=False)])
-    links = [Link("housing", 0.0, None, (0, 0, 0), housing_shapes(cfg)), cover, tag]
+    links = [Link("housing", 0.0, None, (0, 0, 0), housing_shapes(cfg, housing_mesh_path)),
+             cover, tag]
     hinge = Joint("cover_hinge", "revolute", "housing", "cover",
                   np_pose(None, (cv.pivot_xy_m[0], cv.pivot_xy_m[1], 0.0)), (0, 0, 1),
                   (0.0, math.radians(cv.open_deg)), effort=max(detent_torque_nm, 1e-3))

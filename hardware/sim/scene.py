@@ -8,6 +8,7 @@ Generated URDFs, meshes and textures go to the hardware cache dir
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,16 +49,23 @@ class Scene:
     hinge_id: int
     tag_link_id: int
     robot_urdf_path: Path
+    display_urdf_path: Path
     port_urdf_path: Path
     chessboard_urdf_path: Path | None
     tag_texture_path: Path
 
 
-def robot_urdf_text(cfg: CellConfig, camera2flange: FloatArray) -> str:
-    """The UR5 URDF (absolute mesh paths) with the tool chain appended below ``tool0``."""
+def robot_urdf_text(cfg: CellConfig, camera2flange: FloatArray, low_poly: bool = True) -> str:
+    """The UR5 URDF (absolute mesh paths) with the tool chain appended below ``tool0``.
+
+    ``low_poly``: draw the arm with its collision STL meshes instead of the detailed DAE
+    visuals (about 10x fewer triangles: TinyRenderer frames get ~15 ms cheaper). The
+    display copy (``low_poly=False``) is the one to log in a viewer."""
     links, joints = tool_links_joints(cfg, camera2flange)
     extra = "".join(lk.xml() for lk in links) + "".join(j.xml() for j in joints)
     text = ur5_urdf_text_resolved()
+    if low_poly:
+        text = re.sub(r"/visual/(\w+)\.dae", r"/collision/\1.stl", text)
     cut = text.rindex("</robot>")
     return text[:cut] + extra + "\n" + text[cut:]
 
@@ -102,6 +110,8 @@ def build_scene(cfg: CellConfig, scenario: Scenario) -> Scene:
                                 physicsClientId=client)
     robot_path = write_cached("cell_robot", ".urdf",
                               robot_urdf_text(cfg, scenario.camera2flange).encode())
+    display_path = write_cached("cell_robot_display", ".urdf",
+                                robot_urdf_text(cfg, scenario.camera2flange, False).encode())
     # implicit cylinders: URDF cylinders otherwise become convex hulls with a collision margin
     # of about a millimetre, which does not fit a 0.4 mm clearance
     robot = p.loadURDF(str(robot_path), useFixedBase=True, baseOrientation=ROBOT_BASE_Q_XYZW,
@@ -112,8 +122,9 @@ def build_scene(cfg: CellConfig, scenario: Scenario) -> Scene:
     tg = cfg.tag
     tex_path = write_cached("tag", ".png", encode_png(tag_image(cfg)))
     tag_mesh = write_cached("tag_quad", ".obj", quad_obj_text(*tg.size_m).encode())
+    housing_mesh = write_cached("housing", ".obj", port_mod.housing_visual_obj(cfg).encode())
     port_path = write_cached("cell_port", ".urdf", port_mod.port_urdf_text(
-        cfg, scenario.detent_torque_nm, str(tag_mesh)).encode())
+        cfg, scenario.detent_torque_nm, str(tag_mesh), str(housing_mesh)).encode())
     pos, q_xyzw = pos_quat_from_pose(scenario.port2base)
     port = p.loadURDF(str(port_path), pos.tolist(), q_xyzw.tolist(), useFixedBase=True,
                       flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=client)
@@ -144,4 +155,4 @@ def build_scene(cfg: CellConfig, scenario: Scenario) -> Scene:
                              physicsClientId=client)
         p.changeVisualShape(board, -1, textureUniqueId=btex, physicsClientId=client)
     return Scene(client, robot, port, board, joints, links, [joints[n] for n in ARM_JOINTS],
-                 hinge, pl["tag"], robot_path, port_path, board_path, tex_path)
+                 hinge, pl["tag"], robot_path, display_path, port_path, board_path, tex_path)
