@@ -91,6 +91,7 @@ class CompiledMission:
     waits: dict[str, StateNode] = field(default_factory=dict)
     finals: dict[str, tuple[str, str]] = field(default_factory=dict)
     labels: dict[str, str] = field(default_factory=dict)
+    order: list[str] = field(default_factory=list)
 
 
 class _Compiler:
@@ -303,6 +304,7 @@ class _Compiler:
             for child in root.children.values():
                 self.states[state_uid(child)].to(self.states[final_uid(root, "failed")],
                                                  event="error.execution")
+        self.out.order = self._document_order(root)
         clash = [k for k in attrs if hasattr(StateChart, k)]
         if clash:
             raise ChargehandError(f"internal: chart ids clash with StateChart attributes: {clash}")
@@ -313,6 +315,29 @@ class _Compiler:
             raise ChargehandError(f"{self.mission.file}: the statechart library refused the "
                                   f"compiled mission: {exc}") from exc
         return self.out
+
+
+    def _document_order(self, root: StateNode) -> list[str]:
+        """Chart ids in file order: each state, then its retry wait, then its scope's finals."""
+        order: list[str] = []
+
+        def visit(scope: StateNode, region: bool) -> None:
+            kids = list(scope.children.values()) if not region else [scope]
+            for child in kids:
+                order.append(state_uid(child))
+                if child.kind == "parallel":
+                    for r in child.children.values():
+                        order.append(region_uid(r))
+                        visit(r, region=True)
+                elif child.kind == "sequence":
+                    visit(child, region=False)
+                if child.spec.retry is not None:
+                    order.append(wait_uid(child))
+            order.extend(f for f, (path, _) in self.out.finals.items()
+                         if path == ("/".join(kids[0].path) if region else scope.path_str))
+
+        visit(root, region=False)
+        return order
 
 
 def compile_mission(mission: CheckedMission, hooks: Hooks) -> CompiledMission:

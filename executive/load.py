@@ -17,7 +17,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from executive.errors import Diagnostic, MissionError
-from executive.mission import KIND_KEYS, NAME_PATTERN, STATE_KINDS, MissionSpec
+from executive.mission import KIND_KEYS, NAME_PATTERN, STATE_KINDS, MissionSpec, SkillStateSpec
 from executive.overrides import apply_overrides
 from executive.registry import Registry
 from executive.tree import StateNode
@@ -88,6 +88,10 @@ class _Loader:
         spec, diags = validate_model(STATE_KINDS[kind], raw, self.loc, key_path, f"{kind} state {label}")
         self.diags += diags
         if spec is None:
+            if kind == "skill" and isinstance(raw.get("skill"), str):
+                # Check the parameters too, so one run reports as much as possible.
+                self.skill(StateNode(name, path, kind, SkillStateSpec.model_construct(
+                    skill=raw["skill"], params=raw.get("params") or {}), key_path, parent))
             return None
         node = StateNode(name, path, kind, spec, key_path, parent)  # type: ignore[arg-type]
         if kind == "skill":
@@ -119,7 +123,8 @@ class _Loader:
         cls = self.skills.entries[name]
         node.skill_cls = cls
         params, diags = validate_model(cls.Params, node.spec.params, self.loc,  # type: ignore[attr-defined]
-                                       node.key_path + ("params",), f"skill '{name}' in {node.label}")
+                                       node.key_path + ("params",), f"state {node.label} (skill '{name}')",
+                                       prefix="params.", noun="parameter")
         self.diags += diags
         node.params = params
 
@@ -137,7 +142,8 @@ def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
                              f"{', '.join(sorted(backends.entries)) or 'none'}", key=True)
             continue
         model = backends.entries[name].settings_model
-        _, diags = validate_model(model, section, loader.loc, base + (name,), f"robot.settings.{name}")
+        _, diags = validate_model(model, section, loader.loc, base + (name,), prefix=f"robot.settings.{name}.",
+                                  noun="setting")
         loader.diags += diags
     selected = spec.robot.backend
     if selected not in backends.entries:
@@ -148,7 +154,7 @@ def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
         return None
     model = backends.entries[selected].settings_model
     settings, _ = validate_model(model, spec.robot.settings.get(selected, {}), loader.loc,
-                                 base + (selected,), f"robot.settings.{selected}")
+                                 base + (selected,), prefix=f"robot.settings.{selected}.")
     return settings
 
 
@@ -159,9 +165,10 @@ def check_mission(raw: Any, locator: Locator, skills: Registry[Any],
 
     loader = _Loader(locator, skills)
     if not isinstance(raw, dict):
+        found = "an empty document" if raw is None else describe_value(raw)
         raise MissionError([locator.diag((), f"expected a mission (a mapping with name, version, "
-                                             f"root, ...), found {describe_value(raw)}")])
-    spec, diags = validate_model(MissionSpec, raw, locator, (), "mission")
+                                             f"root, ...), found {found}")])
+    spec, diags = validate_model(MissionSpec, raw, locator, ())
     loader.diags += diags
     if spec is None:
         # Still look inside the root state so one run reports as much as possible.

@@ -21,6 +21,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from executive.params import param
+
 NAME_PATTERN = r"^[a-z][a-z0-9_]*$"
 """State names, outcome names, skill names and blackboard keys: lower snake case."""
 
@@ -48,12 +50,12 @@ class WorkspaceSpec(Strict):
 class LimitsSpec(Strict):
     """Safety limits, enforced by the hardware layer of every backend."""
 
-    max_force_n: float = Field(150.0, gt=0, le=1000, description="protective stop above this |F| (N)")
-    max_torque_nm: float = Field(15.0, gt=0, le=100, description="protective stop above this |M| (N m)")
-    max_speed_mps: float = Field(0.25, gt=0, le=1.0, description="largest commanded TCP speed (m/s)")
-    max_accel_mps2: float = Field(1.0, gt=0, le=10.0, description="largest commanded TCP acceleration (m/s^2)")
-    max_angular_speed_radps: float = Field(1.0, gt=0, le=3.2, description="largest TCP angular speed (rad/s)")
-    max_joint_speed_radps: float = Field(1.0, gt=0, le=3.2, description="largest joint speed (rad/s)")
+    max_force_n: float = param(150.0, unit="N", gt=0, le=1000, doc="protective stop above this |F|")
+    max_torque_nm: float = param(15.0, unit="N m", gt=0, le=100, doc="protective stop above this |M|")
+    max_speed_mps: float = param(0.25, unit="m/s", gt=0, le=1.0, doc="largest commanded TCP speed")
+    max_accel_mps2: float = param(1.0, unit="m/s^2", gt=0, le=10.0, doc="largest commanded TCP acceleration")
+    max_angular_speed_radps: float = param(1.0, unit="rad/s", gt=0, le=3.2, doc="largest TCP angular speed")
+    max_joint_speed_radps: float = param(1.0, unit="rad/s", gt=0, le=3.2, doc="largest joint speed")
     workspace_m: WorkspaceSpec = Field(default_factory=WorkspaceSpec, description="allowed TCP box (m)")
 
 
@@ -61,7 +63,7 @@ class RobotSpec(Strict):
     """Which backend runs the mission and how."""
 
     backend: str = Field("sim", description="backend name: mock, sim, ur or a plugin's")
-    rate_hz: float = Field(125.0, ge=1, le=500, description="control loop rate (Hz)")
+    rate_hz: float = param(125.0, unit="Hz", ge=1, le=500, doc="control loop rate")
     settings: dict[str, Any] = Field(default_factory=dict, description="backend settings (see the backend)")
 
 
@@ -69,7 +71,7 @@ class RetrySpec(Strict):
     """Run a state again when it ends with one of ``on``, up to ``max_attempts`` in all."""
 
     max_attempts: int = Field(ge=1, le=100, description="attempts in all, the first included")
-    delay_s: float = Field(0.0, ge=0, le=3600, description="wait between attempts (s)")
+    delay_s: float = param(0.0, unit="s", ge=0, le=3600, doc="wait between attempts")
     on: list[str] | None = Field(None, min_length=1, description="outcomes that trigger a retry "
                                  "(default: failed, and timeout when the state has timeout_s)")
 
@@ -78,7 +80,7 @@ class StateBase(Strict):
     """Keys every kind of state accepts."""
 
     description: str = Field("", description="free text shown in graphs and recordings")
-    timeout_s: float | None = Field(None, gt=0, le=86400, description="end with 'timeout' after this long (s)")
+    timeout_s: float | None = param(None, unit="s", gt=0, le=86400, doc="end with 'timeout' after this long")
     retry: RetrySpec | None = Field(None, description="retry policy")
     on: dict[str, str] = Field(default_factory=dict, description="outcome -> sibling state or parent outcome")
 

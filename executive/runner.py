@@ -86,6 +86,7 @@ class Runner:
         self.blackboard = Blackboard(mission.spec.blackboard, on_write=self._bb_written)
         self.compiled = compile_mission(mission, self)
         self.labels = self.compiled.labels
+        self._order = {chart_id: i for i, chart_id in enumerate(self.compiled.order)}
         self.skills: dict[str, Skill] = {}
         for uid, node in self.compiled.nodes.items():
             if node.kind == "skill":
@@ -127,7 +128,8 @@ class Runner:
         """Readable paths of the active leaf states (document order)."""
         if self.sm is None:
             return ()
-        return tuple(self.labels.get(s.id, s.id) for s in self.sm.configuration if s.is_atomic)
+        leaves = sorted((s.id for s in self.sm.configuration if s.is_atomic), key=self._order.__getitem__)
+        return tuple(self.labels[i] for i in leaves)
 
     def start(self) -> None:
         """Enter the initial states (their skills start). Blocks only for skill ``start``s."""

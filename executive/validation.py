@@ -51,9 +51,10 @@ def _expected(err: dict[str, Any], unit: str) -> str:
               "less_than": ("less than", "lt"), "less_than_equal": ("at most", "le")}
     if kind in bounds:
         word, key = bounds[kind]
-        return f"a value {word} {ctx.get(key)}{u}"
+        bound = ctx.get(key)
+        return f"a value {word} {bound:g}{u}" if isinstance(bound, (int, float)) else f"a value {word} {bound}{u}"
     simple = {
-        "float_type": f"a number{' in ' + unit if unit else ''}", "float_parsing": "a number",
+        "float_type": f"a number{' (' + unit + ')' if unit else ''}", "float_parsing": "a number",
         "int_type": "an integer", "int_from_float": "an integer", "int_parsing": "an integer",
         "bool_type": "true or false", "string_type": "a string", "list_type": "a list",
         "tuple_type": "a list", "dict_type": "a mapping", "model_type": "a mapping",
@@ -109,11 +110,13 @@ def _jsonable(value: Any) -> Any:
 
 
 def validate_model(model: type[BaseModel], data: Any, locator: Locator, path: KeyPath,
-                   what: str) -> tuple[BaseModel | None, list[Diagnostic]]:
+                   what: str = "", prefix: str = "", noun: str = "key") -> tuple[BaseModel | None, list[Diagnostic]]:
     """Validate ``data`` (found at ``path`` in the file) against ``model``.
 
-    ``what`` names the thing in messages, e.g. ``"skill 'move_linear' params"``.
-    Returns the model instance, or None and the diagnostics.
+    Messages read ``<what>: <prefix><field>: expected ..., found ...``; ``what`` names the
+    owner (``"state 'touch' (skill 'touch_cover')"``, or ``""`` at the top level), ``prefix``
+    the section (``"params."``, ``"limits."``), ``noun`` what an unknown key is called.
+    Returns the model instance and no diagnostics, or None and the diagnostics.
     """
     try:
         text = json.dumps(_jsonable(data), allow_nan=True)
@@ -122,6 +125,7 @@ def validate_model(model: type[BaseModel], data: Any, locator: Locator, path: Ke
         errors = exc.errors(include_url=False)
     diags = []
     allowed = list(model.model_fields)
+    lead = f"{what}: " if what else ""
     for err in errors:
         loc = tuple(err["loc"])
         kind = err["type"]
@@ -130,19 +134,23 @@ def validate_model(model: type[BaseModel], data: Any, locator: Locator, path: Ke
             key = str(loc[-1])
             parent = _field_info(model, loc[:-1])
             keys = allowed if parent is None else list(getattr(parent.annotation, "model_fields", allowed))
-            msg = (f"{what}: unknown key '{key}'{close_matches(key, keys)}; "
-                   f"allowed keys: {', '.join(keys)}")
+            inside = _dotted(loc[:-1])
+            section = f" in {prefix}{inside}" if inside else (f" in {prefix.rstrip('.')}" if prefix else "")
+            msg = (f"{lead}unknown {noun} '{key}'{section}{close_matches(key, keys)}; "
+                   f"allowed: {', '.join(keys)}")
             diags.append(locator.diag(where, msg, key=True))
         elif kind == "missing":
+            section = f" in {prefix.rstrip('.')}" if prefix else ""
             diags.append(locator.diag(where[:-1] if where else where,
-                                      f"{what}: missing required key '{_dotted(loc)}'"))
+                                      f"{lead}missing required {noun} '{_dotted(loc)}'{section}"))
         elif kind == "value_error":
             text = str(err.get("msg", "")).removeprefix("Value error, ")
-            diags.append(locator.diag(where, f"{what}{' ' + repr(_dotted(loc)) if loc else ''}: {text}"))
+            field = f"{prefix}{_dotted(loc)}: " if loc else (f"{prefix.rstrip('.')}: " if prefix else "")
+            diags.append(locator.diag(where, f"{lead}{field}{text}"))
         else:
             info = _field_info(model, loc)
             unit = unit_of(info) if info is not None else ""
-            field = f" '{_dotted(loc)}'" if loc else ""
+            field = f"{prefix}{_dotted(loc)}: " if loc else ""
             found = describe_value(err.get("input"))
-            diags.append(locator.diag(where, f"{what}{field}: expected {_expected(err, unit)}, found {found}"))
+            diags.append(locator.diag(where, f"{lead}{field}expected {_expected(err, unit)}, found {found}"))
     return None, diags

@@ -214,9 +214,13 @@ def read_rows(path: str | Path, entity: str, static: bool = False) -> list[dict[
     since the epoch), component columns by their name (``TextLog:text``; ``AnyValues`` fields
     by field name). Single-element lists are unwrapped. Works without a footer (streams).
     """
+    import warnings
+
     import pyarrow as pa
 
-    reader = rr.chunk.RrdReader(str(path))
+    with warnings.catch_warnings():  # "no footer" is reported by RunSummary.complete instead
+        warnings.simplefilter("ignore")
+        reader = rr.chunk.RrdReader(str(path))
     rows: list[dict[str, Any]] = []
     for chunk in reader.stream().filter(content=entity, is_static=static).to_chunks():
         batch = chunk.to_record_batch()
