@@ -20,7 +20,7 @@ import numpy as np
 import pybullet as p
 
 from hardware.errors import HardwareError, HardwareFault
-from hardware.interface import CameraFrame, SafetyLimits
+from hardware.interface import CameraFrame, MotionStatus, SafetyLimits
 from hardware.kinematics import Ur5Kinematics
 from hardware.sim import camera as cam
 from hardware.sim.config import CellConfig
@@ -162,6 +162,21 @@ class ChargingCell:
         self.robot.control_tick(n_int, self._physics_step)
         self.detent.update()
         self._steps += n_int
+
+    def run_until_settled(self, timeout_s: float = 30.0, dt_s: float = 0.008) -> MotionStatus:
+        """Step while the robot's motion is MOVING (at most ``timeout_s`` simulated seconds);
+        return the final status. Blocking helper for tests and scripts."""
+        for _ in range(int(round(timeout_s / dt_s))):
+            if self.robot.engine.status is not MotionStatus.MOVING:
+                break
+            self.step(dt_s)
+        return self.robot.engine.status
+
+    def set_cover_angle_deg(self, angle_deg: float) -> None:
+        """Teleport the cover to ``angle_deg`` (test setup, e.g. 105 = open)."""
+        p.resetJointState(self.scene.port, self.scene.hinge_id, math.radians(angle_deg),
+                          physicsClientId=self.scene.client)
+        self.detent.update()
 
     def run(self, duration_s: float, dt_s: float = 0.008) -> None:
         """Step for ``duration_s`` with control period ``dt_s`` (blocking helper)."""

@@ -149,6 +149,35 @@ def housing_visual_obj(cfg: CellConfig, segments_per_side: int = 4) -> str:
     return "\n".join(lines) + "\n"
 
 
+def tcp2port_waypoints(cfg: CellConfig) -> dict[str, FloatArray]:
+    """TCP poses (4, 4) in the port frame for the scripted mission in a nominal scene, TCP
+    axes parallel to the port axes (z into the socket). ``tcp2base = port2base @ pose``.
+
+    - ``survey``: 0.2 m in front of the socket on its axis; the tag is near the image centre.
+    - ``approach``: on the touch line, 30 mm in front of the cover face.
+    - ``touch``: the touch line ends 3 mm behind the cover face: run it as a guarded move
+      (e.g. ``stop_on_force_n=5``) so it stops on contact; then press ~0.4 mm more (~10-15 N).
+    - ``slide_end``: the touch point moved 40 mm to the right (+x) at the same depth; the
+      cover passes its over-centre angle and snaps open when the plug backs off.
+    - ``retract``: backed off 50 mm from the cover plane at ``slide_end``.
+    - ``pre_insert``: 30 mm in front of the socket opening on its axis.
+    - ``inserted``: the plug tip on the seat (depth ``socket.depth_m``).
+    """
+    cv = cfg.cover
+    face_z = -(cv.gap_m + cv.thickness_m)
+    touch_y = cv.pivot_xy_m[1] - 0.020  # 20 mm above the pin: the lever of the drag
+    x0 = cv.pivot_xy_m[0]
+    return {
+        "survey": np_pose(None, (0.0, 0.0, -0.2)),
+        "approach": np_pose(None, (x0, touch_y, face_z - 0.03)),
+        "touch": np_pose(None, (x0, touch_y, face_z + 0.003)),
+        "slide_end": np_pose(None, (x0 + 0.04, touch_y, face_z + 0.0004)),
+        "retract": np_pose(None, (x0 + 0.04, touch_y, face_z - 0.05)),
+        "pre_insert": np_pose(None, (0.0, 0.0, -0.03)),
+        "inserted": np_pose(None, (0.0, 0.0, cfg.socket.depth_m)),
+    }
+
+
 def tag2cover_closed(cfg: CellConfig) -> FloatArray:
     """Tag frame (corner A) in the cover link frame (pin at origin, closed), shape (4, 4)."""
     cv, tg = cfg.cover, cfg.tag
