@@ -135,6 +135,12 @@ class Skill(Generic[P]):
         return frozenset(cls.writes)
 
     @classmethod
+    def contract_example(cls) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Example ``(params, blackboard)`` the skill contract test runs the skill with.
+        Override when the skill has required params or reads blackboard keys."""
+        return {}, {}
+
+    @classmethod
     def summary(cls) -> str:
         """First paragraph of the class docstring, on one line."""
         doc = (cls.__doc__ or "").strip()

@@ -109,6 +109,12 @@ def _jsonable(value: Any) -> Any:
     return str(value)
 
 
+def parse(model: type[BaseModel], data: Any) -> BaseModel:
+    """``data`` as an instance of ``model`` under the mission rules (strict JSON semantics).
+    Raises pydantic's ValidationError."""
+    return model.model_validate_json(json.dumps(_jsonable(data), allow_nan=True))
+
+
 def validate_model(model: type[BaseModel], data: Any, locator: Locator, path: KeyPath,
                    what: str = "", prefix: str = "", noun: str = "key") -> tuple[BaseModel | None, list[Diagnostic]]:
     """Validate ``data`` (found at ``path`` in the file) against ``model``.

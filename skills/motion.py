@@ -38,6 +38,10 @@ class MoveJoints(_Motion):
     name = "move_joints"
     Params = MoveJointsParams
 
+    @classmethod
+    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+        return {"q_rad": [3.404, -2.0, 2.2, -3.267, -1.8332, 0.0], "speed_radps": 1.0}, {}
+
     def start(self, ctx: SkillContext) -> None:
         p = self.params
         ctx.robot.move_joints(np.asarray(p.q_rad, float), p.speed_radps, p.accel_radps2)
@@ -67,6 +71,13 @@ class MoveToPose(_Motion):
 
     name = "move_to_pose"
     Params = MoveToPoseParams
+
+    @classmethod
+    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+        target = np.eye(4)
+        target[:3, :3] = Rotation.from_rotvec([0.0, np.pi / 2, 0.0]).as_matrix()
+        target[:3, 3] = (0.45, 0.15, 0.5)
+        return {"pose_key": "target"}, {"target": target}
 
     @classmethod
     def blackboard_reads(cls, params: MoveToPoseParams) -> frozenset[str]:  # type: ignore[override]
@@ -102,6 +113,10 @@ class MoveRelative(_Motion):
     name = "move_relative"
     Params = MoveRelativeParams
     outcomes = ("succeeded", "contact")
+
+    @classmethod
+    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+        return {"offset_m": [0.0, 0.0, 0.02], "speed_mps": 0.05}, {}
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params

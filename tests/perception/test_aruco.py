@@ -65,3 +65,17 @@ def test_wrong_id_and_empty_image() -> None:
 def test_unknown_dictionary() -> None:
     with pytest.raises(InvalidInput, match="DICT_4X4_50"):
         ArucoTagDetector(dictionary="DICT_9X9_1")
+
+
+def test_label_frame_offset() -> None:
+    # a marker printed 7.4 mm right of and 2.4 mm below the label's corner A (the sim's layout)
+    offset_mm = (7.4, 2.4)
+    in_marker = ArucoTagDetector(MARKER_MM, marker_id=7)
+    in_label = ArucoTagDetector(MARKER_MM, marker_id=7, marker_offset_mm=offset_mm)
+    images, truths, _ = marker_views(in_marker, 7, 3, seed=8)
+    for image, marker2camera in zip(images, truths):
+        label2camera = in_label.detect(image, CAMERA).tag2camera
+        # the label's corner A, seen from the marker frame, is at -offset
+        expected = marker2camera[:3, :3] @ np.array([-offset_mm[0] / 1000.0, -offset_mm[1] / 1000.0, 0.0]) + marker2camera[:3, 3]
+        np.testing.assert_allclose(label2camera[:3, 3], expected, atol=5e-4)
+        np.testing.assert_allclose(label2camera[:3, :3], in_marker.detect(image, CAMERA).tag2camera[:3, :3], atol=1e-12)

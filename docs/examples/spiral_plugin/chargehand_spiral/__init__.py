@@ -1,0 +1,1 @@
+"""Example chargehand skill plugin: force-guided spiral search."""
