@@ -121,8 +121,8 @@ class TagSettings(_Model):
 class CameraSettings(_Model):
     """The eye-in-hand camera (pinhole, no distortion; OpenCV conventions)."""
 
-    width_px: int = Field(640, ge=64, le=2048)
-    height_px: int = Field(480, ge=48, le=2048)
+    width_px: int = Field(640, ge=64, le=2048, description="image width, px")
+    height_px: int = Field(480, ge=48, le=2048, description="image height, px")
     fx_px: float = Field(600.0, gt=50.0, description="focal length x, px")
     fy_px: float = Field(600.0, gt=50.0, description="focal length y, px")
     cx_px: float | None = Field(None, description="principal point x, px (None: image centre)")
@@ -135,9 +135,9 @@ class CameraSettings(_Model):
     far_m: float = Field(3.0, gt=0.1, description="far clip plane, m")
     noise_std_dn: float = Field(2.0, ge=0.0, le=50.0, description="Gaussian pixel noise, DN")
     light_direction: Vec3 = Field((-0.6, 0.3, 1.0), description="light direction in base")
-    light_ambient: float = Field(0.6, ge=0.0, le=1.0)
-    light_diffuse: float = Field(0.5, ge=0.0, le=1.0)
-    light_specular: float = Field(0.05, ge=0.0, le=1.0)
+    light_ambient: float = Field(0.6, ge=0.0, le=1.0, description="ambient light coefficient")
+    light_diffuse: float = Field(0.5, ge=0.0, le=1.0, description="diffuse light coefficient")
+    light_specular: float = Field(0.05, ge=0.0, le=1.0, description="specular coefficient")
 
     @model_validator(mode="after")
     def _clip(self) -> CameraSettings:
@@ -214,18 +214,20 @@ class RandomizationSettings(_Model):
 class CellConfig(_Model):
     """The whole simulated charging cell."""
 
-    robot: RobotSettings = RobotSettings()
-    physics: PhysicsSettings = PhysicsSettings()
-    port: PortSettings = PortSettings()
-    socket: SocketSettings = SocketSettings()
-    cover: CoverSettings = CoverSettings()
-    tag: TagSettings = TagSettings()
-    camera: CameraSettings = CameraSettings()
-    ft: FtSettings = FtSettings()
-    mount: MountSettings = MountSettings()
-    plug: PlugSettings = PlugSettings()
-    chessboard: ChessboardSettings = ChessboardSettings()
-    randomization: RandomizationSettings = RandomizationSettings()
+    robot: RobotSettings = Field(RobotSettings(), description="UR5 home pose, joint gains")
+    physics: PhysicsSettings = Field(PhysicsSettings(), description="physics rate, solver")
+    port: PortSettings = Field(PortSettings(), description="charging port pose in base")
+    socket: SocketSettings = Field(SocketSettings(), description="socket hole and plug fit")
+    cover: CoverSettings = Field(CoverSettings(), description="swivel cover and detent")
+    tag: TagSettings = Field(TagSettings(), description="printed tag on the cover")
+    camera: CameraSettings = Field(CameraSettings(), description="wrist camera")
+    ft: FtSettings = Field(FtSettings(), description="wrist force/torque sensor")
+    mount: MountSettings = Field(MountSettings(), description="compliant plug mount")
+    plug: PlugSettings = Field(PlugSettings(), description="plug body")
+    chessboard: ChessboardSettings = Field(ChessboardSettings(), description="calibration board")
+    randomization: RandomizationSettings = Field(
+        RandomizationSettings(), description="seeded scene randomization"
+    )
 
     @model_validator(mode="after")
     def _cover_covers_socket(self) -> CellConfig:

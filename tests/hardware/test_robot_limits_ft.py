@@ -85,8 +85,10 @@ def test_push_into_housing_triggers_protective_stop(cell) -> None:
     st = cell.robot.state()
     assert st.motion is MotionStatus.PROTECTIVE_STOP
     assert st.protective_stop
-    assert np.linalg.norm(st.wrench_tcp[:3]) > cell.limits.max_force_n * 0.95
-    assert "max_force_n=150.0 N" in cell.robot.engine.stop_reason
+    reason = cell.robot.engine.stop_reason
+    assert reason.startswith("measured force |F|=") and "exceeds max_force_n=150.0 N" in reason
+    assert float(reason.split("=")[1].split()[0]) > cell.limits.max_force_n
+    assert np.linalg.norm(st.wrench_tcp[:3]) > cell.limits.max_force_n * 0.8  # still pressing
     q_stop = st.q_rad.copy()
     cell.run(0.3)
     assert np.max(np.abs(cell.robot.state().q_rad - q_stop)) < 1e-4  # motion stopped
