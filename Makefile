@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# switches to missions/ev_charging.yaml once the simulated cell lands
+DEMO_MISSION ?= missions/mock_demo.yaml
 
 .PHONY: demo test bench install clean
 
@@ -15,7 +17,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/chargehand run missions/ev_charging.yaml --seed 1
+	$(VENV)/bin/chargehand run $(DEMO_MISSION) --seed 1
 
 test: $(STAMP)
 	$(PY) -m pytest -q tests
