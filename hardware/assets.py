@@ -92,6 +92,7 @@ def write_cached(name_stem: str, suffix: str, data: bytes) -> Path:
     path = cache_dir() / f"{name_stem}-{digest}{suffix}"
     if not path.exists():
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=suffix)
+        os.fchmod(fd, 0o644)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
         os.replace(tmp, path)

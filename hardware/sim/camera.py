@@ -1,10 +1,11 @@
 """The wrist camera: OpenCV intrinsics, the matching OpenGL matrices, TinyRenderer images.
 
 Conventions: OpenCV pinhole, pixel centres at integer coordinates, ``u = fx X/Z + cx``,
-``v = fy Y/Z + cy`` in the optical frame (z forward, x right, y down). PyBullet draws pixel
-``(r, c)`` (row 0 at the top) over the window square whose centre is ``(c + 0.5, r + 0.5)``,
-so the projection matrix below shifts the principal point by half a pixel; a test checks
-that a 3D point projected with ``K`` lands on its rendered image within a pixel.
+``v = fy Y/Z + cy`` in the optical frame (z forward, x right, y down); row 0 of the image is
+the top. TinyRenderer's own pixel convention was measured (ArUco and chessboard corners
+rendered at known poses, sub-pixel detection): with the principal point shifted by
+``(_PIXEL_SHIFT_X, _PIXEL_SHIFT_Y)`` = (0, 1) px in the OpenGL projection, corners land on
+their ``K``-projection with a mean error below 0.15 px and a max below 1 px (tested).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from hardware.sim.config import CameraSettings
 from hardware.transforms import FloatArray, invert
 
 _GL_FROM_CV = np.diag([1.0, -1.0, -1.0, 1.0])
+_PIXEL_SHIFT_X = 0.0
+_PIXEL_SHIFT_Y = 1.0
 
 
 def intrinsics_from_settings(cam: CameraSettings) -> CameraIntrinsics:
@@ -35,9 +38,9 @@ def projection_matrix_gl(intr: CameraIntrinsics, near_m: float, far_m: float) ->
     fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
     proj = np.zeros((4, 4))
     proj[0, 0] = 2 * fx / w
-    proj[0, 2] = 1 - 2 * (cx + 0.5) / w
+    proj[0, 2] = 1 - 2 * (cx + _PIXEL_SHIFT_X) / w
     proj[1, 1] = 2 * fy / h
-    proj[1, 2] = 2 * (cy + 0.5) / h - 1
+    proj[1, 2] = 2 * (cy + _PIXEL_SHIFT_Y) / h - 1
     proj[2, 2] = -(far_m + near_m) / (far_m - near_m)
     proj[2, 3] = -2 * far_m * near_m / (far_m - near_m)
     proj[3, 2] = -1.0

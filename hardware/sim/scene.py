@@ -141,7 +141,7 @@ def build_scene(cfg: CellConfig, scenario: Scenario) -> Scene:
     board, board_path = None, None
     if cfg.chessboard.enabled:
         cb = cfg.chessboard
-        img = chessboard_image(cb.inner_corners)
+        img = chessboard_image(cb.inner_corners, px_per_square=100)
         cols, rows = cb.inner_corners
         w_m, h_m = (cols + 3) * cb.square_m, (rows + 3) * cb.square_m
         mesh = write_cached("board_quad", ".obj", quad_obj_text(w_m, h_m).encode())
