@@ -120,6 +120,13 @@ class ChargingCell:
         self.robot.time_s = 0.0
         self.robot.engine.time_s = 0.0
 
+    @classmethod
+    def from_settings(cls, settings: dict | None, seed: int = 0,
+                      limits: SafetyLimits | None = None) -> ChargingCell:
+        """Build from a mission's ``robot.settings`` mapping (validated by ``CellConfig``;
+        raises pydantic's ValidationError with the offending locations)."""
+        return cls(CellConfig.model_validate(settings or {}), seed, limits)
+
     # ------------------------------------------------------------------ stepping
     @property
     def time_s(self) -> float:
