@@ -4,13 +4,15 @@ Marker corners (OpenCV order: top-left, top-right, bottom-right, bottom-left of 
 printed) are the tag corners A, B, C, D, so the tag frame is the one of
 :mod:`perception.tag.types` (origin at A, not at the marker centre as in OpenCV's own pose
 helpers). ``marker_size_mm`` is the side of the black square. The four corners are refined by
-ECC against the marker's own image (``generateImageMarker``) inside a white quiet zone one bit
-wide (print markers with at least that margin; with ``refine=False`` OpenCV's sub-pixel corners
-are used as they are) and the pose is solved from a grid
+ECC against the marker's own image (``generateImageMarker``) inside a white quiet zone of
+``quiet_zone_bits`` (the print must guarantee that margin; with ``refine=False`` OpenCV's
+sub-pixel corners are used as they are) and the pose is solved from a grid
 through the refined homography, like the feature detector's.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -48,6 +50,12 @@ class ArucoTagDetector:
         max_reprojection_error_px: reject poses whose corner RMS reprojection error exceeds it.
         max_rotation_std_deg: with ``refine=False`` only: reject poses whose rotation standard
             deviation predicted from the four corners exceeds it.
+        quiet_zone_bits: white margin around the marker that the print guarantees, in marker
+            bits (cells); the ECC template includes it. 0.5 suits a 19.2 mm marker centred on a
+            24 mm high label (2.4 mm margin, 0.75 bit).
+        marker_offset_mm: position of the marker's corner A in the tag (label) frame, mm; the
+            returned ``tag2camera`` is then the label's (corner A of the label), so ports can be
+            given relative to the label as for feature tags. ``corners_px`` stay the marker's.
     """
 
     def __init__(
@@ -58,6 +66,8 @@ class ArucoTagDetector:
         refine: bool = True,
         max_reprojection_error_px: float = 2.0,
         max_rotation_std_deg: float = 1.0,
+        quiet_zone_bits: float = 0.5,
+        marker_offset_mm: tuple[float, float] = (0.0, 0.0),
     ) -> None:
         self.name = "aruco"
         self.geometry = TagGeometry(marker_size_mm, marker_size_mm)
@@ -68,7 +78,9 @@ class ArucoTagDetector:
         parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         self._detector = cv2.aruco.ArucoDetector(self._dictionary, parameters)
         self._template_size_px = (_MARKER_TEMPLATE_PX, _MARKER_TEMPLATE_PX)
-        self._pad_px = _MARKER_TEMPLATE_PX // (self._dictionary.markerSize + 2)
+        self._pad_px = max(2, int(round(quiet_zone_bits * _MARKER_TEMPLATE_PX / (self._dictionary.markerSize + 2))))
+        self._tag2marker = np.eye(4)
+        self._tag2marker[:2, 3] = -np.asarray(marker_offset_mm, dtype=np.float64) / 1000.0
         self._refine = refine
         self._pose = PoseFromHomography(self.geometry, self._template_size_px, max_reprojection_error_px,
                                         require_refinement=refine, max_rotation_std_deg=max_rotation_std_deg)
@@ -123,10 +135,13 @@ class ArucoTagDetector:
                 refined_corners = check_homography(refined_h, self._template_size_px)
                 match = TemplateMatch(refined_h, refined_corners, 4, 4, transfer_rms_px(refined_h, template_corners, corners),
                                       True, refined.correlation, box, template_points_px=template_corners, image_points_px=corners)
-        return self._pose(match, camera, self.name, marker_id)
+        detection = self._pose(match, camera, self.name, marker_id)
+        if np.any(self._tag2marker[:2, 3] != 0.0):
+            detection = replace(detection, tag2camera=detection.tag2camera @ self._tag2marker)
+        return detection
 
     def _refiner_for(self, marker_id: int) -> EccRefiner:
-        """ECC against the marker inside a white quiet zone of one bit (the printing rule)."""
+        """ECC against the marker inside its white quiet zone."""
         if marker_id not in self._refiners:
             padded = cv2.copyMakeBorder(self.marker_image(marker_id), self._pad_px, self._pad_px, self._pad_px, self._pad_px,
                                         cv2.BORDER_CONSTANT, value=255)

@@ -1,0 +1,158 @@
+"""Strict YAML reading: every error names the file, the field and (when known) line:column.
+
+Calibration and model-adjacent files are plain YAML mappings. :class:`YamlDocument` keeps the
+PyYAML node marks so that a bad value is reported where it is written::
+
+    K.yaml:4:3: field 'camera_matrix_px': expected 3 rows of 3 numbers, got 2 rows
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from perception.errors import FileFormatError
+
+
+class YamlDocument:
+    """A YAML mapping read from ``path`` with the position of each top-level value.
+
+    Raises:
+        FileFormatError: missing file, YAML syntax error, or a top level that is not a mapping.
+    """
+
+    def __init__(self, path: str | Path, kind: str | None = None) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileFormatError(f"{self.path}: file not found")
+        try:
+            text = self.path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise FileFormatError(f"{self.path}: cannot read as UTF-8 text ({error})") from error
+        try:
+            node = yaml.compose(text, Loader=yaml.SafeLoader)
+            self.data: Any = yaml.safe_load(text)
+        except yaml.YAMLError as error:
+            mark = getattr(error, "problem_mark", None)
+            where = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
+            problem = getattr(error, "problem", None) or str(error)
+            raise FileFormatError(f"{self.path}{where}: invalid YAML: {problem}") from error
+        if not isinstance(self.data, dict) or not isinstance(node, yaml.MappingNode):
+            raise FileFormatError(f"{self.path}: expected a YAML mapping (key: value lines) at the top level")
+        self._root = node
+        if kind is not None:
+            found = self.data.get("kind")
+            if found != kind:
+                raise self.error("kind", f"expected {kind!r}, got {found!r}")
+
+    def where(self, *keys: str | int) -> str:
+        """``path:line:col`` of the entry at ``keys`` (mapping keys / sequence indices): the key's
+        position for a mapping entry, the item's for a list item; as deep as the document goes
+        (just ``path`` when even the first key is absent)."""
+        node: yaml.Node = self._root
+        marked: yaml.Node = node
+        found = False
+        for key in keys:
+            child = None
+            mark_node = None
+            if isinstance(node, yaml.MappingNode):
+                pair = next(((k, value) for k, value in node.value if str(k.value) == str(key)), None)
+                if pair is not None:
+                    mark_node, child = pair
+            elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and 0 <= key < len(node.value):
+                child = mark_node = node.value[key]
+            if child is None or mark_node is None:
+                break
+            node, marked, found = child, mark_node, True
+        if not found:
+            return str(self.path)
+        return f"{self.path}:{marked.start_mark.line + 1}:{marked.start_mark.column + 1}"
+
+    def error(self, field: str | tuple[str | int, ...], message: str) -> FileFormatError:
+        """A :class:`FileFormatError` located at ``field`` (a key, or a path of keys/indices)."""
+        keys = field if isinstance(field, tuple) else (field,)
+        name = "".join(f"[{k}]" if isinstance(k, int) else (f".{k}" if i else str(k)) for i, k in enumerate(keys))
+        return FileFormatError(f"{self.where(*keys)}: field '{name}': {message}")
+
+    def check_keys(self, required: Iterable[str], optional: Iterable[str] = ()) -> None:
+        """Refuse missing required keys and unknown keys (naming the allowed ones)."""
+        required, optional = list(required), list(optional)
+        allowed = set(required) | set(optional) | {"kind"}
+        for key in self.data:
+            if key not in allowed:
+                raise self.error(str(key), f"unknown field; allowed fields are {', '.join(sorted(allowed))}")
+        for key in required:
+            if key not in self.data:
+                raise FileFormatError(f"{self.path}: missing field '{key}' (required: {', '.join(required)})")
+
+    def value(self, field: str | tuple[str | int, ...]) -> Any:
+        """The value at a key or a path of keys/indices (None when absent)."""
+        keys = field if isinstance(field, tuple) else (field,)
+        value: Any = self.data
+        for key in keys:
+            if isinstance(value, dict):
+                value = value.get(key)
+            elif isinstance(value, list) and isinstance(key, int) and 0 <= key < len(value):
+                value = value[key]
+            else:
+                return None
+        return value
+
+    def array(self, field: str | tuple[str | int, ...], shape: tuple[int, ...] | None = None,
+              sizes: Iterable[int] | None = None) -> NDArray[np.float64]:
+        """A numeric field as a float64 array of ``shape`` (or a 1-D array with a size in ``sizes``)."""
+        value = self.value(field)
+        try:
+            array = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise self.error(field, f"expected numbers, got {value!r}") from None
+        if value is None or array.dtype == object or not np.all(np.isfinite(array)):
+            raise self.error(field, f"expected finite numbers, got {value!r}")
+        if shape is not None and array.shape != shape:
+            described = " x ".join(str(s) for s in shape)
+            raise self.error(field, f"expected {described} numbers (shape {shape}), got shape {array.shape}")
+        if sizes is not None:
+            allowed = sorted(set(sizes))
+            if array.ndim != 1 or array.size not in allowed:
+                raise self.error(field, f"expected a list of {' or '.join(map(str, allowed))} numbers, got {value!r}")
+        return array
+
+    def number(self, field: str, minimum: float | None = None, optional: bool = False) -> float | None:
+        """A scalar field (None when ``optional`` and absent)."""
+        if field not in self.data or self.data[field] is None:
+            if optional:
+                return None
+            raise FileFormatError(f"{self.path}: missing field '{field}'")
+        value = self.data[field]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise self.error(field, f"expected a number, got {value!r}")
+        if minimum is not None and value < minimum:
+            raise self.error(field, f"expected a number >= {minimum}, got {value!r}")
+        return float(value)
+
+
+def dump_yaml(path: str | Path, data: dict[str, Any], header: str = "") -> None:
+    """Write ``data`` as block YAML (matrices one row per line) with an optional comment header."""
+    class _Dumper(yaml.SafeDumper):
+        pass
+
+    def represent_list(dumper: yaml.SafeDumper, value: list) -> yaml.Node:
+        flow = all(not isinstance(item, (list, dict)) for item in value)
+        return dumper.represent_sequence("tag:yaml.org,2002:seq", value, flow_style=flow)
+
+    _Dumper.add_representer(list, represent_list)
+    text = yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False, width=120)
+    comment = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines())
+    Path(path).write_text(comment + text, encoding="utf-8")
+
+
+def to_plain(array: NDArray[np.float64] | float, digits: int = 12) -> Any:
+    """Nested Python floats rounded to ``digits`` significant decimals, for YAML output."""
+    if np.isscalar(array):
+        return float(f"{float(array):.{digits}g}")
+    return [to_plain(item, digits) for item in np.asarray(array).tolist()]
