@@ -16,7 +16,9 @@ from hardware.transforms import FloatArray
 _AXES = "xyz"
 
 
-def workspace_violation(limits: SafetyLimits, pos_m: FloatArray, what: str = "target") -> str | None:
+def workspace_violation(
+    limits: SafetyLimits, pos_m: FloatArray, what: str = "target"
+) -> str | None:
     """Message when ``pos_m`` (3,) in ``base`` lies outside the workspace box, else None."""
     lo = np.asarray(limits.workspace_min_m)
     hi = np.asarray(limits.workspace_max_m)
@@ -62,7 +64,9 @@ def check_twist(limits: SafetyLimits, twist_base: FloatArray, accel_mps2: float)
     """Raise when a velocity command ``[v, w]`` (6,) exceeds the TCP speed limits."""
     twist = np.asarray(twist_base, float)
     if twist.shape != (6,) or not np.all(np.isfinite(twist)):
-        raise LimitViolation(f"twist_base must be 6 finite numbers [vx vy vz wx wy wz], got {twist}")
+        raise LimitViolation(
+            f"twist_base must be 6 finite numbers [vx vy vz wx wy wz], got {twist}"
+        )
     _check_positive("accel_mps2", accel_mps2, "m/s^2")
     speed = float(np.linalg.norm(twist[:3]))
     ang = float(np.linalg.norm(twist[3:]))

@@ -25,7 +25,8 @@ from hardware.kinematics import Ur5Kinematics
 from hardware.motion import MotionEngine
 from hardware.transforms import FloatArray, translation
 
-#: Home posture: TCP near (0.42, 0.15, 0.50) m in ``base``, pointing along +x (toward the car), x right (-y base), y down.
+#: Home posture (same as the cell's): with the 0.23 m plug the TCP is at (0.45, 0.15, 0.50) m
+#: in ``base``, z along +x (toward the car), x to the right (-y base), y down.
 DEFAULT_HOME_Q_RAD = (3.404, -2.1074, 2.2328, -3.267, -1.8332, 0.0)
 
 
@@ -50,7 +51,8 @@ class MockRobot(Robot):
     Args:
         limits: safety limits.
         q0_rad: initial joints, rad, shape (6,).
-        tcp2flange: TCP offset, shape (4, 4), metres (default 0.2 m along flange z).
+        tcp2flange: TCP offset, shape (4, 4), metres (default 0.23 m along flange z, the
+            cell's plug).
         seed: seed of the wrench noise generator.
         wrench_noise_std: std of the force (N) and torque (N m) noise, added per step.
         wall: optional virtual wall.
@@ -68,7 +70,7 @@ class MockRobot(Robot):
         image_size_px: tuple[int, int] = (640, 480),
     ) -> None:
         self._limits = limits or SafetyLimits()
-        self.kinematics = Ur5Kinematics(translation(z_m=0.2) if tcp2flange is None else tcp2flange)
+        self.kinematics = Ur5Kinematics(translation(z_m=0.23) if tcp2flange is None else tcp2flange)
         self.engine = MotionEngine(self.kinematics, self._limits, np.asarray(q0_rad, float))
         self._rng = np.random.default_rng(seed)
         self._noise_std = wrench_noise_std

@@ -68,7 +68,9 @@ def render_rgb(client: int, intr: CameraIntrinsics, camera2base: FloatArray, nea
     return img[:, :, :3].copy()
 
 
-def add_noise(image: NDArray[np.uint8], std_dn: float, rng: np.random.Generator) -> NDArray[np.uint8]:
+def add_noise(
+    image: NDArray[np.uint8], std_dn: float, rng: np.random.Generator
+) -> NDArray[np.uint8]:
     """Add Gaussian pixel noise (std in digital numbers, one draw per pixel shared by the
     three channels, i.e. luminance noise), round and clip to [0, 255]."""
     if std_dn <= 0:

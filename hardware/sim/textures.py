@@ -35,7 +35,8 @@ def tag_template_image(
     yy, xx = np.mgrid[0:height, 0:width].astype(np.float64)
     scale = min(width, height)
     for _ in range(70):
-        colour = rng.integers(0, 256, 3) if rng.random() < 0.4 else np.full(3, rng.choice([15, 60, 200]))
+        gray = np.full(3, rng.choice([15, 60, 200]))
+        colour = rng.integers(0, 256, 3) if rng.random() < 0.4 else gray
         kind = rng.integers(0, 3)
         cx, cy = rng.uniform(0, width), rng.uniform(0, height)
         if kind == 0:  # ellipse

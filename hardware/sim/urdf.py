@@ -105,7 +105,9 @@ def box_inertia(mass_kg: float, size_m: Sequence[float]) -> tuple[float, float, 
     return (k * (y * y + z * z), k * (x * x + z * z), k * (x * x + y * y))
 
 
-def cylinder_inertia(mass_kg: float, radius_m: float, length_m: float) -> tuple[float, float, float]:
+def cylinder_inertia(
+    mass_kg: float, radius_m: float, length_m: float
+) -> tuple[float, float, float]:
     """Diagonal inertia (kg m^2) of a solid cylinder along z about its centre."""
     ixy = mass_kg * (3 * radius_m**2 + length_m**2) / 12.0
     return (ixy, ixy, 0.5 * mass_kg * radius_m**2)

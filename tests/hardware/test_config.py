@@ -16,8 +16,10 @@ def test_defaults_are_valid_and_documented() -> None:
     assert cfg.tag.size_m == (0.034, 0.024)
     assert 0.0003 <= cfg.socket.radial_clearance_m <= 0.0005
     schema = CellConfig.model_json_schema()
-    undocumented = [f"{model}.{name}" for model, d in [("CellConfig", schema), *schema["$defs"].items()]
-                    for name, prop in d.get("properties", {}).items() if not prop.get("description")]
+    models = [("CellConfig", schema), *schema["$defs"].items()]
+    undocumented = [f"{model}.{name}" for model, d in models
+                    for name, prop in d.get("properties", {}).items()
+                    if not prop.get("description")]
     assert undocumented == []
 
 

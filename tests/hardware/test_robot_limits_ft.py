@@ -15,7 +15,8 @@ G = 9.81
 
 
 def tool_mass_kg(cell) -> float:
-    return cell.config.ft.sensor_mass_kg + cell.config.plug.mass_kg + 0.005 * (len(MOUNT_JOINTS) - 1)
+    small_links_kg = 0.005 * (len(MOUNT_JOINTS) - 1)
+    return cell.config.ft.sensor_mass_kg + cell.config.plug.mass_kg + small_links_kg
 
 
 def test_ft_near_zero_after_zeroing_in_free_motion(cell) -> None:
