@@ -128,3 +128,53 @@ def test_joint_move_and_zero_ft_with_noise() -> None:
     assert 0.05 < np.std(forces) < 0.2
     frame = robot.capture()
     assert frame.image_rgb.shape == (480, 640, 3)
+
+
+def test_velocity_motion_leaving_workspace_latches_protective_stop() -> None:
+    tcp = MockRobot().state().tcp2base
+    limits = SafetyLimits(workspace_max_m=(0.9, 0.9, float(tcp[2, 3]) + 0.01))
+    robot = MockRobot(limits=limits)
+    robot.move_velocity(np.array([0.0, 0.0, 0.05, 0, 0, 0]), 0.5)
+    run(robot, 2.0)
+    st = robot.state()
+    assert st.motion is MotionStatus.PROTECTIVE_STOP
+    assert "outside the workspace box z" in robot.engine.stop_reason
+    assert st.tcp2base[2, 3] <= limits.workspace_max_m[2]
+
+
+def test_linear_move_slerps_orientation_on_the_geodesic() -> None:
+    from scipy.spatial.transform import Rotation
+
+    robot = MockRobot()
+    start = robot.state().tcp2base
+    goal = start.copy()
+    goal[:3, :3] = start[:3, :3] @ Rotation.from_rotvec([0.0, 0.3, 0.2]).as_matrix()
+    robot.move_linear(goal, 0.05, 0.5)
+    angles = []
+    while robot.state().motion is MotionStatus.MOVING:
+        robot.step(DT)
+        rel = start[:3, :3].T @ robot.state().tcp2base[:3, :3]
+        rv = Rotation.from_matrix(rel).as_rotvec()
+        if np.linalg.norm(rv) > 1e-3:
+            angles.append(rv / np.linalg.norm(rv))
+    axis = np.array([0.0, 0.3, 0.2]) / np.linalg.norm([0.0, 0.3, 0.2])
+    assert np.max(np.abs(np.array(angles) - axis)) < 1e-6  # one fixed axis: a slerp
+    assert pose_error(robot.state().tcp2base, goal)[1] < 1e-6
+
+
+def test_stop_brakes_along_the_path() -> None:
+    robot = MockRobot()
+    start = robot.state().tcp2base
+    goal = start.copy()
+    goal[1, 3] -= 0.1
+    robot.move_linear(goal, 0.1, 1.0)
+    for _ in range(40):
+        robot.step(DT)
+    robot.stop(0.5)
+    y_at_stop = robot.state().tcp2base[1, 3]
+    run(robot, 2.0)
+    st = robot.state()
+    assert st.motion is MotionStatus.STOPPED
+    travelled = y_at_stop - st.tcp2base[1, 3]
+    assert travelled == pytest.approx(0.1**2 / (2 * 0.5), abs=0.002)  # v^2 / 2a
+    assert abs(st.tcp2base[0, 3] - start[0, 3]) < 1e-9  # still on the line

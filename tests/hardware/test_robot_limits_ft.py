@@ -99,3 +99,18 @@ def test_push_into_housing_triggers_protective_stop(cell) -> None:
     status, _ = move(cell, at_port(cell, 0.04, 0.0, -0.03), 0.05)
     assert status is MotionStatus.DONE
     assert not cell.robot.state().protective_stop
+
+
+def test_stop_during_a_move_brakes_and_reports_stopped(cell) -> None:
+    start = cell.robot.state().tcp2base
+    goal = start.copy()
+    goal[2, 3] += 0.08
+    cell.robot.move_linear(goal, 0.1, 1.0)
+    cell.run(0.3)
+    assert cell.robot.state().motion is MotionStatus.MOVING
+    cell.robot.stop(1.0)
+    assert cell.run_until_settled(2.0) is MotionStatus.STOPPED
+    cell.run(0.2)
+    st = cell.robot.state()
+    assert start[2, 3] + 0.01 < st.tcp2base[2, 3] < goal[2, 3] - 0.01
+    assert np.linalg.norm(st.tcp_twist_base[:3]) < 1e-3
