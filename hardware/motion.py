@@ -106,7 +106,10 @@ class MotionEngine:
         self._start(_Segment("velocity", self.time_s, ramp=ramp), stop_on_force_n)
 
     def stop(self, decel_mps2: float | None = None) -> None:
-        """Brake the running motion along its path; STOPPED once at rest. Idempotent."""
+        """Brake the running motion along its path; STOPPED once at rest. Idempotent.
+
+        Cartesian motions brake at ``decel_mps2`` (None: ``max_tcp_accel_mps2``); joint moves
+        brake at their own joint acceleration."""
         if decel_mps2 is not None and (not np.isfinite(decel_mps2) or decel_mps2 <= 0):
             raise LimitViolation(f"decel_mps2 must be > 0 m/s^2 or None, got {decel_mps2!r}")
         decel = self.limits.max_tcp_accel_mps2 if decel_mps2 is None else decel_mps2
@@ -228,12 +231,13 @@ class MotionEngine:
                 self.status = status
             return
         self.guard_force_n = None
-        at = min(at_time_s, self.time_s) if seg.kind == "velocity" else at_time_s
         if seg.kind == "velocity":
-            assert seg.ramp is not None
+            # the pose is integrated tick by tick: brake from the current setpoint and twist
             ramp = TwistRamp(self.twist_cmd.copy(), np.zeros(6), decel, decel / self._lin_per_rad_m)
-            self._seg = _Segment("velocity", at, ramp=ramp, braking=True, stop_status=status)
+            self._seg = _Segment("velocity", self.time_s, ramp=ramp, braking=True,
+                                 stop_status=status)
             return
+        at = at_time_s
         assert seg.profile is not None and seg.path is not None
         s, v = seg.profile.sample(at - seg.t0_s)
         if seg.braking and isinstance(seg.profile, Brake):

@@ -27,7 +27,7 @@ from hardware.sim.config import CellConfig
 from hardware.sim.controller import SimRobot
 from hardware.sim.port import CoverDetent, tag2cover_closed
 from hardware.sim.randomize import Scenario, make_scenario
-from hardware.sim.scene import build_scene
+from hardware.sim.scene import ARM_JOINTS, build_scene
 from hardware.sim.tool import MOUNT_JOINTS, CompliantTool, tcp2flange_nominal
 from hardware.transforms import FloatArray, invert, pose_from_pos_quat, translation
 
@@ -237,8 +237,7 @@ class ChargingCell:
         """Angles (rad) / positions (m) of every moving joint (arm, mount, cover hinge), by
         URDF joint name, for visualisation."""
         sc = self.scene
-        names = [*(n for n in sc.robot_joints if n.endswith("_joint") and
-                   sc.robot_joints[n] in sc.arm_ids), *MOUNT_JOINTS]
+        names = [*ARM_JOINTS, *MOUNT_JOINTS]
         out = {n: float(p.getJointState(sc.robot, sc.robot_joints[n],
                                         physicsClientId=sc.client)[0]) for n in names}
         out["cover_hinge"] = self.detent.angle_rad()

@@ -126,10 +126,6 @@ class SimRobot(Robot):
                           wrench_tcp=self._wrench_raw - self._offset, motion=e.status,
                           protective_stop=e.protective_stop_latched)
 
-    def _sync_engine(self) -> None:
-        # start new motions from the last sent setpoint (where the joints are heading)
-        self.engine.hold_at(self._q_sent)
-
     def move_linear(self, tcp2base: FloatArray, speed_mps: float, accel_mps2: float,
                     stop_on_force_n: float | None = None) -> None:
         self.engine.move_linear(tcp2base, speed_mps, accel_mps2, stop_on_force_n)

@@ -221,7 +221,7 @@ class CoverDetent:
                  toggle_rad: float, open_rad: float) -> None:
         self.client, self.body, self.joint = client, body, joint
         self.torque_nm, self.toggle_rad, self.open_rad = torque_nm, toggle_rad, open_rad
-        self._target = None  # type: float | None
+        self._target: float | None = None
         self.update()
 
     def angle_rad(self) -> float:
