@@ -79,7 +79,7 @@ class MockRobot(Robot):
         self._wrench_offset = np.zeros(6)
         self._qd = np.zeros(6)
         w, h = image_size_px
-        f = 0.85 * w
+        f = 600.0 * w / 640.0  # the cell camera's focal length, scaled
         self._intrinsics = CameraIntrinsics(
             w, h, np.array([[f, 0.0, (w - 1) / 2], [0.0, f, (h - 1) / 2], [0.0, 0.0, 1.0]])
         )
