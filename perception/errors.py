@@ -4,8 +4,8 @@ Every error raised on purpose by this package derives from :class:`PerceptionErr
 caller can catch the family with one clause and still tell the cases apart:
 
 - :class:`TagNotFound`: a detector looked and did not find the tag (carries ``reason``).
-- :class:`CalibrationError`: a calibration could not be computed (too few views, board not
-  found, degenerate motion).
+- :class:`CalibrationError`: a calibration could not be computed (too few views, degenerate
+  motion); :class:`BoardNotFound` when no image shows the board as described.
 - :class:`ModelFileError`: a contact-classifier model file is missing, unreadable or holds
   types that are not on the trusted list.
 - :class:`FileFormatError`: a calibration / poses / data file is malformed; the message names
@@ -55,6 +55,10 @@ class TagNotFound(PerceptionError):
 
 class CalibrationError(PerceptionError):
     """A camera or hand-eye calibration could not be computed from the given data."""
+
+
+class BoardNotFound(CalibrationError):
+    """No calibration image shows the chessboard as described (usually a wrong board size)."""
 
 
 class ModelFileError(PerceptionError):

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from perception.calibration.chessboard import Chessboard, locate_board
 from perception.camera import CameraIntrinsics
-from perception.errors import CalibrationError
+from perception.errors import BoardNotFound, CalibrationError
 from perception.geometry import matrix_from_rotvec_translation
 
 FloatArray = NDArray[np.float64]
@@ -69,7 +69,7 @@ def too_few_views_error(board: Chessboard, found: int, total: int, min_views: in
         message += f"; {len(larger)} image(s) show a larger board ({larger[0].split(': ', 1)[1]}): check the board size"
     elif reasons:
         message += f" (e.g. {reasons[0]})"
-    return CalibrationError(message)
+    return BoardNotFound(message) if found == 0 else CalibrationError(message)
 
 
 def calibrate_camera(

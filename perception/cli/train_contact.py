@@ -1,0 +1,60 @@
+"""``chargehand train-contact``: train the insertion gate (RBF SVM on eq. (8) features)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from perception.cli.common import EXIT_OK, PerceptionCommand
+from perception.contact.model_io import save_contact_model
+from perception.contact.training import load_contact_csv, train_contact_classifier
+from perception.errors import InvalidInput
+
+
+class TrainContactCommand(PerceptionCommand):
+    """Train the contact classifier from recorded wrenches and save it as a skops file."""
+
+    name = "train-contact"
+    help = "train the insertion-gate SVM from labelled wrenches (CSV) and save a .skops model"
+    description = (
+        "Train the contact-state classifier (RBF SVM, sigma 1, on the eq. (8) features of\n"
+        "Fx, Fy, Mx, My) from a CSV with columns Fx,Fy,Fz,Mx,My,Mz,label (N, N m; label 1 advance,\n"
+        "0 jammed), report stratified k-fold accuracy and the confusion matrix, and save the model.\n\n"
+        "examples:\n"
+        "  chargehand train-contact --csv insertions.csv -o contact.skops\n"
+        "  chargehand train-contact --csv insertions.csv --sigma 0.7 --C 3 --folds 10 -o contact.skops\n\n"
+        "exit codes: 0 trained, 2 invalid input"
+    )
+
+    def configure(self, parser: argparse.ArgumentParser) -> None:
+        self.configure_source(parser)
+        parser.add_argument("-o", "--output", type=Path, required=True, help="model file to write (.skops)")
+        parser.add_argument("--sigma", type=float, default=1.0, help="RBF width (gamma = 1/(2 sigma^2)), default 1")
+        parser.add_argument("--C", type=float, default=1.0, help="SVM penalty, default 1")
+        parser.add_argument("--folds", type=int, default=5, help="cross-validation folds, default 5")
+        parser.add_argument("--seed", type=int, default=0, help="seed of the fold split, default 0")
+
+    def configure_source(self, parser: argparse.ArgumentParser) -> None:
+        """Options naming the training data (a subclass may add e.g. ``--sim``)."""
+        parser.add_argument("--csv", type=Path, help="labelled wrenches: Fx,Fy,Fz,Mx,My,Mz,label")
+
+    def collect(self, args: argparse.Namespace) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Wrenches (N, 6) and labels (N,); override to take them from elsewhere."""
+        if args.csv is None:
+            raise InvalidInput("--csv is required")
+        return load_contact_csv(args.csv)
+
+    def execute(self, args: argparse.Namespace) -> int:
+        if not args.sigma > 0 or not args.C > 0 or args.folds < 2:
+            raise InvalidInput(f"--sigma and --C must be positive and --folds at least 2 (got {args.sigma}, {args.C}, {args.folds})")
+        if args.output.suffix != ".skops":
+            raise InvalidInput(f"-o {args.output}: the model file must end in .skops")
+        wrenches, labels = self.collect(args)
+        report = train_contact_classifier(wrenches, labels, args.sigma, args.C, args.folds, args.seed)
+        save_contact_model(args.output, report.model)
+        print(report.summary(), file=self.out)
+        print(f"written {args.output}", file=self.out)
+        return EXIT_OK
