@@ -52,6 +52,8 @@ class LocateTagCommand(PerceptionCommand):
         parser.add_argument("--marker-id", type=int, default=None, help="ArUco id to accept (default: the first found)")
         parser.add_argument("--aruco-dictionary", default="DICT_4X4_50", help="ArUco dictionary (default DICT_4X4_50)")
         parser.add_argument("--roi", default=None, help="search box x0,y0,x1,y1 in pixels (default: whole image)")
+        parser.add_argument("--oblique", action="store_true",
+                            help="also match simulated oblique views of the template (for views > ~30 deg; slower)")
         parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
         parser.add_argument("--annotate", type=Path, default=None, help="write the image with the detection drawn")
 
@@ -71,7 +73,8 @@ class LocateTagCommand(PerceptionCommand):
         else:
             if args.template is None:
                 raise InvalidInput(f"--template is required with --detector {detector_name}")
-            detector = FeatureTagDetector(load_image(args.template), geometry, detector_name)
+            tilts = (2.0**0.5,) if args.oblique else ()
+            detector = FeatureTagDetector(load_image(args.template), geometry, detector_name, affine_tilts=tilts)
         try:
             detection = detector.detect(image, camera, roi_px=roi)
         except TagNotFound as error:

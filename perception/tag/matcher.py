@@ -107,7 +107,10 @@ class TemplateMatcher:
         detector: ``"sift"`` (default), ``"orb"`` or ``"akaze"``.
         ratio: Lowe ratio (default 0.75 for SIFT, 0.8 for binary descriptors).
         max_features: cap on image keypoints (None: detector default).
-        min_inliers: fewest RANSAC inliers accepted.
+        min_inliers: fewest RANSAC inliers accepted (8: the ECC refinement, which must reach a
+            correlation of 0.7 over the whole tag, is the real verification; 8 vs 12 raised the
+            detection rate on small, noisy, oblique views from 47 % to 83 % with no false positive
+            on 100 tag-free or other-label images).
         ransac_threshold_px: RANSAC inlier threshold in full-resolution pixels.
         refine: run ECC sub-pixel refinement of the homography.
         template_scales: resolutions at which template features are extracted (default
@@ -126,12 +129,12 @@ class TemplateMatcher:
         detector: str = "sift",
         ratio: float | None = None,
         max_features: int | None = None,
-        min_inliers: int = 12,
+        min_inliers: int = 8,
         ransac_threshold_px: float = 3.0,
         refine: bool = True,
         template_scales: tuple[float, ...] | None = None,
         affine_tilts: tuple[float, ...] = (),
-        min_coverage: float = 0.2,
+        min_coverage: float = 0.1,
     ) -> None:
         self.template = as_grey(template, "template").copy()
         self.template_size_px = (int(self.template.shape[1]), int(self.template.shape[0]))
@@ -174,13 +177,13 @@ class TemplateMatcher:
         Args:
             roi_px: (x0, y0, x1, y1) to search in (x1, y1 exclusive), or None for the full image.
             scale: detect image features at this resolution factor, <= 1.
-            coarse: a first look only: accept as few as 8 inliers covering 5 % of the template.
+            coarse: a first look only: accept as few as 6 inliers covering 5 % of the template.
 
         Raises:
             TagNotFound: NO_FEATURES, TOO_FEW_MATCHES, TOO_FEW_INLIERS or DEGENERATE_HOMOGRAPHY.
         """
         grey = as_grey(image)
-        min_inliers = min(8, self.min_inliers) if coarse else self.min_inliers
+        min_inliers = min(6, self.min_inliers) if coarse else self.min_inliers
         min_coverage = min(0.05, self.min_coverage) if coarse else self.min_coverage
         feats = self.image_features(grey, roi_px, scale)
         if len(feats) < min_inliers:

@@ -68,7 +68,7 @@ class EccRefiner:
         template: NDArray[np.uint8],
         iterations: int = 50,
         epsilon: float = 1e-6,
-        min_correlation: float = 0.6,
+        min_correlation: float = 0.7,
         max_corner_shift_px: float = 4.0,
         blur_sigma_px: float = 1.0,
         inset_px: float = 1.0,
