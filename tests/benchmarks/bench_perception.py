@@ -67,6 +67,18 @@ def synthetic_accuracy(template: np.ndarray) -> Rows:
                          f"(median {report.position_error_mm.median:.3f})", "<= 1 mm"))
             rows.append(("tag rotation error, 100 views (max)", f"{report.rotation_error_deg.max:.3f} deg "
                          f"(median {report.rotation_error_deg.median:.3f})", "<= 0.5 deg"))
+    print("\n-- ArUco 24 mm (DICT_4X4_50 id 7, printed with a 4 mm white margin), same view distribution")
+    aruco = ArucoTagDetector(24.0, marker_id=7)
+    printed = cv2.copyMakeBorder(aruco.marker_image(7, 240), 40, 40, 40, 40, cv2.BORDER_CONSTANT, value=255)
+    marker_views = random_tag_views(printed, 100, CAMERA, seed=101, tag_size_mm=(32.0, 32.0))
+    offset = matrix_from_rotvec_translation(np.zeros(3), [0.004, 0.004, 0.0])
+    marker_truths = [v.tag2camera @ offset for v in marker_views]
+    marker_corners = [CAMERA.project(aruco.geometry.corners_m() @ t[:3, :3].T + t[:3, 3]) for t in marker_truths]
+    for name, detector in [("ArUco + ECC (default)", aruco),
+                           ("ArUco, OpenCV sub-pixel corners only", ArucoTagDetector(24.0, 7, refine=False, max_rotation_std_deg=5.0))]:
+        report = evaluate_tag_accuracy(detector, [v.image for v in marker_views], marker_truths, CAMERA, marker_corners)
+        print(f"{name:48s} detected {report.detected:3d}/100  pos mm {report.position_error_mm}  "
+              f"rot deg {report.rotation_error_deg}  corners px {report.corner_error_px}")
     print("\n-- harder: 100 views at 0.3 m, tilt <= 45 deg, blur 1.0 px, noise 5 grey levels")
     hard = random_tag_views(template, 100, CAMERA, seed=202, distance_m=0.3, max_tilt_deg=45.0, blur_sigma_px=1.0, noise_sigma=5.0)
     for name, detector in [("default", FeatureTagDetector(template)),
