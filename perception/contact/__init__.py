@@ -3,7 +3,9 @@
 from perception.contact.classifier import ADVANCE, JAMMED, ContactClassifier, FastContactGate
 from perception.contact.features import fit_normalizers, wrench_features
 from perception.contact.model_io import TRUSTED_TYPES, load_contact_model, save_contact_model
-from perception.contact.training import TrainingReport, load_contact_csv, save_contact_csv, train_contact_classifier
+from perception.contact.training import (
+    TrainingReport, load_contact_csv, save_contact_csv, train_contact_classifier, train_contact_csv,
+)
 
 __all__ = [
     "ADVANCE",
@@ -18,5 +20,6 @@ __all__ = [
     "save_contact_csv",
     "save_contact_model",
     "train_contact_classifier",
+    "train_contact_csv",
     "wrench_features",
 ]

@@ -110,6 +110,12 @@ def train_contact_classifier(
     )
 
 
+def train_contact_csv(path: str | Path, **options: object) -> TrainingReport:
+    """:func:`train_contact_classifier` on the samples of a CSV file (see the module docstring)."""
+    wrenches, labels = load_contact_csv(path)
+    return train_contact_classifier(wrenches, labels, **options)  # type: ignore[arg-type]
+
+
 def load_contact_csv(path: str | Path) -> tuple[FloatArray, NDArray[np.int64]]:
     """Wrenches (N, 6) and labels (N,) from a CSV file (see the module docstring).
 

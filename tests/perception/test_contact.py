@@ -137,6 +137,9 @@ def test_csv_round_trip_and_errors(tmp_path: Path, data) -> None:
     wrenches, labels = load_contact_csv(path)
     np.testing.assert_allclose(wrenches, data[0], rtol=1e-5, atol=1e-6)
     np.testing.assert_array_equal(labels, data[1])
+    from perception.contact import train_contact_csv
+
+    assert train_contact_csv(path).samples == len(labels)
     bad = tmp_path / "bad.csv"
     bad.write_text("Fx,Fy,Fz,Mx,My,Mz,label\n1,2,3,4,5,6,1\n1,2,x,4,5,6,0\n")
     with pytest.raises(FileFormatError, match=r"bad\.csv:3: column 'Fz': expected a number, got 'x'"):
