@@ -55,6 +55,7 @@ class _Loader:
         self.loc = locator
         self.skills = skills
         self.diags: list[Diagnostic] = []
+        self.context = {"mission_dir": Path(locator.file).resolve().parent}
 
     def error(self, path: KeyPath, message: str, *, key: bool = False) -> None:
         self.diags.append(self.loc.diag(path, message, key=key))
@@ -124,7 +125,7 @@ class _Loader:
         node.skill_cls = cls
         params, diags = validate_model(cls.Params, node.spec.params, self.loc,  # type: ignore[attr-defined]
                                        node.key_path + ("params",), f"state {node.label} (skill '{name}')",
-                                       prefix="params.", noun="parameter")
+                                       prefix="params.", noun="parameter", context=self.context)
         self.diags += diags
         node.params = params
 
@@ -143,7 +144,7 @@ def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
             continue
         model = backends.entries[name].settings_model
         _, diags = validate_model(model, section, loader.loc, base + (name,), prefix=f"robot.settings.{name}.",
-                                  noun="setting")
+                                  noun="setting", context=loader.context)
         loader.diags += diags
     selected = spec.robot.backend
     if selected not in backends.entries:
@@ -154,7 +155,7 @@ def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
         return None
     model = backends.entries[selected].settings_model
     settings, _ = validate_model(model, spec.robot.settings.get(selected, {}), loader.loc,
-                                 base + (selected,), prefix=f"robot.settings.{selected}.")
+                                 base + (selected,), prefix=f"robot.settings.{selected}.", context=loader.context)
     return settings
 
 
@@ -168,6 +169,8 @@ def check_mission(raw: Any, locator: Locator, skills: Registry[Any],
         found = "an empty document" if raw is None else describe_value(raw)
         raise MissionError([locator.diag((), f"expected a mission (a mapping with name, version, "
                                              f"root, ...), found {found}")])
+    # Top-level keys starting with "x-" are extension fields (e.g. YAML anchors shared by states).
+    raw = {k: v for k, v in raw.items() if not (isinstance(k, str) and k.startswith("x-"))}
     spec, diags = validate_model(MissionSpec, raw, locator, ())
     loader.diags += diags
     if spec is None:

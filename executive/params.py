@@ -9,9 +9,10 @@ Declare a parameter with :func:`param` inside a :class:`executive.skill.SkillPar
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from pathlib import Path
+from typing import Annotated, Any
 
-from pydantic import BaseModel, Field
+from pydantic import AfterValidator, BaseModel, Field, ValidationInfo
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
@@ -24,6 +25,22 @@ def param(default: Any = _MISSING, *, unit: str = "", doc: str = "", **constrain
     ``min_length``, ...). Omit ``default`` for a required parameter."""
     extra = {"unit": unit} if unit else None
     return Field(default, description=doc or None, json_schema_extra=extra, **constraints)
+
+
+def _existing_file(value: str, info: ValidationInfo) -> str:
+    base = (info.context or {}).get("mission_dir")
+    path = Path(value).expanduser()
+    if not path.is_absolute() and base is not None:
+        path = Path(base) / path
+    if not path.is_file():
+        raise ValueError(f"expected an existing file, found '{value}' (no file at {path})")
+    return str(path)
+
+
+MissionFile = Annotated[str, AfterValidator(_existing_file)]
+"""A parameter naming a file: relative paths are taken from the mission file's folder; the file
+must exist when the mission is checked (before anything moves). The validated value is the
+resolved path."""
 
 
 @dataclass(frozen=True)

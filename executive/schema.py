@@ -39,6 +39,7 @@ def mission_schema(skills: Registry[Any], backends: Registry[Any] | None = None)
 
     mission = defs[name_of(MissionSpec)]
     mission["properties"]["root"] = {**_ref(name_of(SequenceSpec)), "description": "the root sequence state"}
+    mission["patternProperties"] = {"^x-": {"description": "extension field, ignored (e.g. YAML anchors)"}}
     state_any = {"oneOf": [_ref(name_of(SkillStateSpec)), _ref(name_of(SequenceSpec)), _ref(name_of(ParallelSpec))]}
     defs["State"] = state_any
     for model, key in ((SequenceSpec, "states"), (ParallelSpec, "parallel")):

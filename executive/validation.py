@@ -109,24 +109,26 @@ def _jsonable(value: Any) -> Any:
     return str(value)
 
 
-def parse(model: type[BaseModel], data: Any) -> BaseModel:
+def parse(model: type[BaseModel], data: Any, context: dict[str, Any] | None = None) -> BaseModel:
     """``data`` as an instance of ``model`` under the mission rules (strict JSON semantics).
     Raises pydantic's ValidationError."""
-    return model.model_validate_json(json.dumps(_jsonable(data), allow_nan=True))
+    return model.model_validate_json(json.dumps(_jsonable(data), allow_nan=True), context=context)
 
 
 def validate_model(model: type[BaseModel], data: Any, locator: Locator, path: KeyPath,
-                   what: str = "", prefix: str = "", noun: str = "key") -> tuple[BaseModel | None, list[Diagnostic]]:
+                   what: str = "", prefix: str = "", noun: str = "key",
+                   context: dict[str, Any] | None = None) -> tuple[BaseModel | None, list[Diagnostic]]:
     """Validate ``data`` (found at ``path`` in the file) against ``model``.
 
     Messages read ``<what>: <prefix><field>: expected ..., found ...``; ``what`` names the
     owner (``"state 'touch' (skill 'touch_cover')"``, or ``""`` at the top level), ``prefix``
     the section (``"params."``, ``"limits."``), ``noun`` what an unknown key is called.
+    ``context`` reaches pydantic validators (``mission_dir`` for :data:`MissionFile`).
     Returns the model instance and no diagnostics, or None and the diagnostics.
     """
     try:
         text = json.dumps(_jsonable(data), allow_nan=True)
-        return model.model_validate_json(text), []
+        return model.model_validate_json(text, context=context), []
     except ValidationError as exc:
         errors = exc.errors(include_url=False)
     diags = []

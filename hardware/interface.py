@@ -149,6 +149,12 @@ class Robot(ABC):
     def limits(self) -> SafetyLimits:
         """The safety limits this robot enforces."""
 
+    @property
+    @abstractmethod
+    def tcp2flange(self) -> FloatArray:
+        """The configured TCP offset (like UR's ``set_tcp``): the TCP in the flange frame,
+        shape (4, 4), metres. ``flange2base = tcp2base @ inv(tcp2flange)``."""
+
     @abstractmethod
     def state(self) -> RobotState:
         """Latest state. Non-blocking."""

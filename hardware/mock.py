@@ -127,6 +127,10 @@ class MockRobot(Robot):
 
     # ------------------------------------------------------------------ Robot API
     @property
+    def tcp2flange(self) -> FloatArray:
+        return self.kinematics.tcp2flange.copy()
+
+    @property
     def limits(self) -> SafetyLimits:
         return self._limits
 

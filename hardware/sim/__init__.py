@@ -1,6 +1,11 @@
 """The simulated charging cell (PyBullet): UR5 + F/T sensor + compliant plug + wrist camera in
 front of a charging port with a swivel cover. See ``docs/hardware.md``."""
 
+from hardware.sim.quiet import import_pybullet_quietly
+
+import_pybullet_quietly()
+
+
 from hardware.sim.cell import ChargingCell, Truth
 from hardware.sim.config import CellConfig
 from hardware.sim.port import tcp2port_waypoints

@@ -114,6 +114,10 @@ class SimRobot(Robot):
 
     # ------------------------------------------------------------------ Robot API
     @property
+    def tcp2flange(self) -> FloatArray:
+        return self.kinematics.tcp2flange.copy()
+
+    @property
     def limits(self) -> SafetyLimits:
         return self._limits
 

@@ -1,0 +1,115 @@
+"""The ``sim`` backend: the PyBullet UR5 charging cell of ``hardware.sim``.
+
+Settings are the cell's own (``hardware.sim.CellConfig``, the mission's
+``robot.settings.sim``) plus how often to record. Ground truth (true port pose, cover angle,
+insertion depth) goes to the recording and to the run summary, never to skills.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from pydantic import Field
+
+from executive import telemetry as tm
+from executive.mission import LimitsSpec
+from hardware.sim import CellConfig, ChargingCell
+from hardware.transforms import invert
+from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
+
+
+class SimSettings(CellConfig):
+    """``robot.settings.sim``: the charging cell (see docs/hardware.md) and recording rates."""
+
+    telemetry_every: int = Field(5, ge=1, le=1000, description="ticks between pose records")
+
+
+class SimBackend:
+    """Backend protocol over :class:`hardware.sim.ChargingCell`. ``step`` blocks for the
+    physics (about 1 ms per 8 substeps at 1 kHz)."""
+
+    realtime = False
+
+    def __init__(self, settings: SimSettings, limits: LimitsSpec, seed: int) -> None:
+        self.limits = safety_limits(limits)
+        self.settings = settings
+        config = CellConfig.model_validate(settings.model_dump(exclude={"telemetry_every"}))
+        self.cell = ChargingCell(config, seed=seed, limits=self.limits)
+        self.robot = self.cell.robot
+        self._telemetry = RobotTelemetry(settings.telemetry_every)
+        self._every = settings.telemetry_every
+        self._peak_force_n = 0.0
+        self._peak_lateral_n = 0.0
+        self._max_depth_m = -1.0
+        self._closed = False
+
+    def step(self, dt_s: float) -> None:
+        self.cell.step(dt_s)
+
+    def fault(self) -> str | None:
+        return self.robot.state().fault
+
+    def safe_stop(self) -> None:
+        if not self._closed:
+            self.robot.stop()
+
+    def telemetry(self, tick: int) -> Sequence[tm.Record]:
+        state = self.robot.state()
+        w = state.wrench_tcp
+        self._peak_force_n = max(self._peak_force_n, float(np.linalg.norm(w[:3])))
+        self._peak_lateral_n = max(self._peak_lateral_n, float(np.hypot(w[0], w[1])))
+        out = list(self._telemetry.records(tick, state))
+        if tick % self._every == 0:
+            truth = self.cell.truth()
+            self._max_depth_m = max(self._max_depth_m, truth.insertion_depth_m)
+            out.append(tm.JointAngles("world/port", {"cover_hinge": np.radians(truth.cover_angle_deg)}))
+            out.append(tm.Scalars("plots/truth/cover_angle_deg", [truth.cover_angle_deg], ("cover",)))
+            out.append(tm.Scalars("plots/truth/insertion_mm", [truth.insertion_depth_m * 1000,
+                                                               truth.lateral_offset_m * 1000],
+                                  ("depth", "lateral offset")))
+            out.append(tm.Transform("world/truth/plug_tip", truth.tcp_true2base, axis_length_m=0.02))
+        return out
+
+    def static_telemetry(self) -> Sequence[tm.Record]:
+        truth = self.cell.truth()
+        records = [r for r in robot_model_records(self.limits) if not isinstance(r, tm.RobotModel)]
+        return [
+            tm.RobotModel("world/robot", str(self.cell.display_urdf_path)),
+            tm.RobotModel("world/port", str(self.cell.port_urdf_path)),
+            *records,
+            tm.Transform("world/truth/port", truth.port2base, axis_length_m=0.05),
+            tm.Transform("world/truth/tag", truth.tag2base, axis_length_m=0.02),
+            tm.Transform("world/truth/camera2flange", truth.camera2flange),
+        ]
+
+    def summary(self) -> dict[str, Any]:
+        truth = self.cell.truth()
+        port_t = truth.port2base[:3, 3]
+        tcp_in_port = invert(truth.port2base) @ truth.tcp_true2base
+        return {
+            "seed": self.cell.seed,
+            "cover_angle_deg": round(truth.cover_angle_deg, 1),
+            "max_insertion_depth_mm": round(self._max_depth_m * 1000, 2),
+            "socket_depth_mm": round(self.cell.config.socket.depth_m * 1000, 2),
+            "final_tip_depth_mm": round(float(tcp_in_port[2, 3]) * 1000, 2),
+            "peak_force_n": round(self._peak_force_n, 2),
+            "peak_lateral_force_n": round(self._peak_lateral_n, 2),
+            "true_port_m": [round(float(v), 4) for v in port_t],
+        }
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.cell.close()
+
+
+class SimBackendFactory:
+    """Entry point ``sim``."""
+
+    name = "sim"
+    settings_model = SimSettings
+
+    def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> SimBackend:
+        return SimBackend(settings or SimSettings(), limits, seed)

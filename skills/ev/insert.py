@@ -1,0 +1,176 @@
+"""Insertion: align in front of the socket, then the paper's SVM-gated step-and-correct loop.
+
+Positions are in the estimated port frame (blackboard ``port2base``), TCP axes = port axes:
+the wrench's Fx, Fy (tool frame) are then the port's x, y components.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from importlib import resources
+
+import numpy as np
+
+from executive import telemetry as tm
+from executive.params import MissionFile, param
+from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from hardware.interface import MotionStatus
+from perception.contact import load_contact_model
+from skills.common import force_norm, motion_done, stop_if_moving
+from skills.ev.common import in_port, tcp_in_port
+from skills.ev.cover import _nominal_port
+
+DEFAULT_MODEL = "contact_svm.skops"
+
+
+def default_model_path() -> str:
+    """The contact model shipped with chargehand (trained on the simulated cell)."""
+    return str(resources.files("skills") / "data" / DEFAULT_MODEL)
+
+
+class AlignParams(SkillParams):
+    pre_insert_m: float = param(0.03, unit="m", gt=0, le=0.3, doc="stop this far in front of the socket opening")
+    offset_m: tuple[float, float] = param((0.0, 0.0), unit="m",
+                                          doc="deliberate lateral error (port x, y), for tests and experiments")
+    speed_mps: float = param(0.05, unit="m/s", gt=0, le=0.25, doc="TCP speed")
+    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="TCP acceleration")
+
+
+class Align(Skill[AlignParams]):
+    """Move to the pre-insertion pose on the socket axis, computed from the port estimate."""
+
+    name = "align"
+    Params = AlignParams
+    reads = ("port2base",)
+
+    @classmethod
+    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+        return {"pre_insert_m": 0.2}, {"port2base": _nominal_port()}
+
+    def start(self, ctx: SkillContext) -> None:
+        p = self.params
+        target = in_port(ctx.blackboard["port2base"], *p.offset_m, -p.pre_insert_m)
+        ctx.robot.move_linear(target, p.speed_mps, p.accel_mps2)
+
+    def tick(self, ctx: SkillContext) -> Status:
+        return motion_done(ctx.robot.state(), self.name) or RUNNING
+
+    def stop(self, ctx: SkillContext) -> None:
+        stop_if_moving(ctx.robot)
+
+
+class InsertParams(SkillParams):
+    model: MissionFile | None = param(None, doc="contact model (.skops); default: the one shipped, trained on the cell")
+    target_depth_m: float = param(0.0245, unit="m", gt=0, le=0.2, doc="done when the TCP is this deep past the opening")
+    free_step_m: float = param(0.003, unit="m", gt=0, le=0.02, doc="step length before the contact zone")
+    contact_zone_m: float = param(0.004, unit="m", ge=0, le=0.05, doc="small steps from this far before the opening")
+    step_m: float = param(0.001, unit="m", gt=0, le=0.01, doc="step length in contact")
+    step_speed_mps: float = param(0.02, unit="m/s", gt=0, le=0.1, doc="speed of a step")
+    settle_ticks: int = param(3, ge=0, le=100, doc="ticks to wait after a step before reading the wrench")
+    average_ticks: int = param(3, ge=1, le=100, doc="wrench readings averaged per decision")
+    correction_m: float = param(0.0002, unit="m", gt=0, le=0.005, doc="the minimum lateral correction step")
+    contact_force_n: float = param(2.0, unit="N", gt=0, le=50, doc="below this |F| there is no contact: advance")
+    max_axial_force_n: float = param(25.0, unit="N", gt=0, le=200, doc="push above this counts as blocked")
+    relieve_m: float = param(0.0005, unit="m", ge=0, le=0.005, doc="back off along the axis when blocked")
+    max_corrections: int = param(25, ge=1, le=1000, doc="'jammed' after this many corrections without progress")
+    progress_m: float = param(0.0005, unit="m", gt=0, le=0.01, doc="depth gain that counts as progress")
+    max_force_n: float = param(80.0, unit="N", gt=0, le=300, doc="'force_limit' above this |F|")
+
+
+class _Phase(Enum):
+    MOVING = 1
+    SETTLING = 2
+    SAMPLING = 3
+
+
+class SvmInsert(Skill[InsertParams]):
+    """Advance in small steps while the contact classifier says advance; otherwise correct
+    up/down/left/right by the minimum step, chosen from the signs and magnitudes of Fx and Fy
+    (the paper's strategy). 'inserted' at the preset depth; 'jammed' after max_corrections
+    without progress; 'force_limit' above max_force_n."""
+
+    name = "svm_insert"
+    Params = InsertParams
+    outcomes = ("inserted", "jammed", "force_limit")
+    failures = ("jammed", "force_limit")
+    reads = ("port2base",)
+
+    @classmethod
+    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+        return {}, {"port2base": _nominal_port()}
+
+    def start(self, ctx: SkillContext) -> None:
+        p = self.params
+        self._gate = load_contact_model(p.model or default_model_path()).fast_gate()
+        self._port = np.asarray(ctx.blackboard["port2base"], float)
+        x, y, z = tcp_in_port(ctx.robot.state(), self._port)
+        self._cmd = np.array([x, y, z])
+        self._best_depth = z
+        self._stalled = 0
+        self._corrections = 0
+        self._samples: list[np.ndarray] = []
+        self._wait = 0
+        self._phase = _Phase.SAMPLING
+
+    def tick(self, ctx: SkillContext) -> Status:
+        p = self.params
+        state = ctx.robot.state()
+        if force_norm(state) > p.max_force_n:
+            ctx.robot.stop()
+            return Done("force_limit", f"|F| = {force_norm(state):.1f} N > {p.max_force_n:g} N at depth "
+                                       f"{tcp_in_port(state, self._port)[2] * 1000:.1f} mm")
+        if self._phase is _Phase.MOVING:
+            if state.motion is MotionStatus.MOVING:
+                return RUNNING
+            done = motion_done(state, self.name)
+            if done is not None and done.outcome == FAILED:
+                return done
+            self._phase, self._wait = _Phase.SETTLING, p.settle_ticks
+        if self._phase is _Phase.SETTLING:
+            if self._wait > 0:
+                self._wait -= 1
+                return RUNNING
+            self._phase, self._samples = _Phase.SAMPLING, []
+        self._samples.append(state.wrench_tcp.copy())
+        if len(self._samples) < p.average_ticks:
+            return RUNNING
+        return self._decide(ctx, np.mean(self._samples, axis=0), float(tcp_in_port(state, self._port)[2]))
+
+    def _decide(self, ctx: SkillContext, wrench: np.ndarray, depth: float) -> Status:
+        p = self.params
+        if depth >= p.target_depth_m:
+            return Done("inserted", f"depth {depth * 1000:.1f} mm after {self._corrections} corrections")
+        if depth > self._best_depth + p.progress_m:
+            self._best_depth, self._stalled = depth, 0
+        axial_blocked = -wrench[2] > p.max_axial_force_n
+        in_contact = float(np.linalg.norm(wrench[:3])) >= p.contact_force_n
+        value = self._gate.decision(wrench) if in_contact else 1.0
+        advance = value > 0 and not axial_blocked
+        ctx.publish(tm.Scalars("plots/insert/gate", [value, float(advance), -wrench[2]],
+                               ("svm decision value", "advance", "push N")))
+        if advance:
+            near = self._cmd[2] >= -p.contact_zone_m
+            self._cmd[2] = min(self._cmd[2] + (p.step_m if near else p.free_step_m), p.target_depth_m + p.step_m)
+        else:
+            self._stalled += 1
+            self._corrections += 1
+            if self._stalled > p.max_corrections:
+                ctx.robot.stop()
+                return Done("jammed", f"no progress after {p.max_corrections} corrections at depth "
+                                      f"{depth * 1000:.1f} mm (Fx {wrench[0]:.1f} N, Fy {wrench[1]:.1f} N, "
+                                      f"push {-wrench[2]:.1f} N)")
+            axis = 0 if abs(wrench[0]) >= abs(wrench[1]) else 1
+            step = np.zeros(3)
+            step[axis] = np.sign(wrench[axis]) * p.correction_m
+            if axial_blocked:
+                step[2] = -p.relieve_m
+            self._cmd += step
+            ctx.publish(tm.Scalars("plots/insert/correction", [step[0] * 1000, step[1] * 1000],
+                                   ("dx mm", "dy mm")))
+        target = in_port(self._port, *self._cmd)
+        ctx.robot.move_linear(target, p.step_speed_mps, 0.5)
+        self._phase = _Phase.MOVING
+        return RUNNING
+
+    def stop(self, ctx: SkillContext) -> None:
+        stop_if_moving(ctx.robot)

@@ -1,0 +1,170 @@
+"""``locate_port``: find the tag on the cover, average several frames, and put the port, tag
+and cover tilt on the blackboard.
+
+Per frame: capture, detect the tag (features + homography + EPnP and refinement, or ArUco),
+``tag2base = flange2base @ camera2flange @ tag2camera``, ``port2base = tag2base @ inv(tag2port)``.
+One frame per tick (a frame costs ~20-70 ms of wall time in simulation, none of simulated time).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+from executive import telemetry as tm
+from executive.params import param
+from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from hardware.transforms import invert
+from perception.errors import PerceptionError
+from skills.common import stop_if_moving
+from skills.ev.common import (
+    FloatArray,
+    TagParams,
+    average_poses,
+    camera2flange_from,
+    flange2base,
+    frame_image,
+    perception_camera,
+    tag_detector,
+    validate_tag_params,
+)
+from pydantic import model_validator
+
+
+class LocateParams(SkillParams):
+    tag: TagParams = param(doc="tag detector, hand-eye file and tag-to-port offset")
+    frames: int = param(3, ge=1, le=30, doc="detections to average")
+    max_frames: int = param(8, ge=1, le=100, doc="frames to try before giving up")
+    settle_s: float = param(0.2, unit="s", ge=0, le=10, doc="wait for the arm to be still before the first frame")
+    zero_ft: bool = param(True, doc="tare the F/T sensor while the tool is free and still")
+    max_spread_mm: float = param(2.0, unit="mm", gt=0, le=50, doc="frames farther apart than this are 'unstable'")
+
+    @model_validator(mode="after")
+    def _check(self) -> LocateParams:
+        validate_tag_params(self.tag)
+        if self.max_frames < self.frames:
+            raise ValueError(f"max_frames: expected at least frames={self.frames}, found {self.max_frames}")
+        return self
+
+
+def cover_tilt_deg(tag2base: FloatArray) -> float:
+    """Angle of the cover's outward normal (-z of the tag) above the horizontal plane of
+    ``base``, degrees; positive when the cover looks upward."""
+    normal = -np.asarray(tag2base)[:3, 2]
+    return math.degrees(math.asin(float(np.clip(normal[2], -1.0, 1.0))))
+
+
+def outline_px(tag2camera: FloatArray, camera_matrix: FloatArray, dist: FloatArray, size_mm: tuple[float, float]
+               ) -> FloatArray:
+    """The tag outline A-B-C-D-A reprojected with the estimated pose, (5, 2) px."""
+    w, h = size_mm[0] / 1000, size_mm[1] / 1000
+    corners = np.array([[0, 0, 0], [w, 0, 0], [w, h, 0], [0, h, 0], [0, 0, 0]], float)
+    rvec, _ = cv2.Rodrigues(tag2camera[:3, :3])
+    pts, _ = cv2.projectPoints(corners, rvec, tag2camera[:3, 3], camera_matrix, dist)
+    return pts.reshape(-1, 2)
+
+
+class LocatePort(Skill[LocateParams]):
+    """Find the tag on the port cover in several camera frames and estimate the port pose, the
+    tag pose and the cover tilt ('found'); 'not_found' with the detector's reason otherwise."""
+
+    name = "locate_port"
+    Params = LocateParams
+    outcomes = ("found", "not_found")
+    failures = ("not_found",)
+    writes = ("port2base", "tag2base", "cover_tilt_deg")
+
+    @classmethod
+    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+        """The simulated tag's template and the nominal camera mount, written to a temp dir."""
+        import tempfile
+        from pathlib import Path
+
+        from hardware.sim import CellConfig, tag_template_image
+        from hardware.transforms import pose_from_pos_rpy
+        from perception.calibration.files import save_hand_eye
+        from perception.calibration.handeye import BoardSpread, HandEyeResult
+
+        folder = Path(tempfile.mkdtemp(prefix="chargehand-contract-"))
+        cfg = CellConfig()
+        template = folder / "tag.png"
+        cv2.imwrite(str(template), np.asarray(tag_template_image(seed=cfg.tag.texture_seed))[:, :, ::-1])
+        mount = cfg.camera.camera2flange
+        camera2flange = pose_from_pos_rpy(mount.xyz_m, np.radians(mount.rpy_deg))
+        save_hand_eye(folder / "mount.yaml", HandEyeResult("tsai", camera2flange,
+                                                           BoardSpread(np.eye(4), 0.0, 0.0, 0.0, 0.0)))
+        return {"tag": {"template": str(template), "camera2flange": str(folder / "mount.yaml"),
+                        "tag2port": {"translation_m": [-0.017, -0.012, -0.0047]}},
+                "max_frames": 2, "frames": 1, "settle_s": 0.0}, {}
+
+    def start(self, ctx: SkillContext) -> None:
+        stop_if_moving(ctx.robot)
+        self._t0 = ctx.now_s()
+        self._zeroed = False
+        self._tried = 0
+        self._tag2base: list[FloatArray] = []
+        self._last_reason = ""
+        self._prior: FloatArray | None = None
+        self._camera2flange = camera2flange_from(self.params.tag.camera2flange)
+        self._tag2port = self.params.tag.tag2port.matrix()
+
+    def tick(self, ctx: SkillContext) -> Status:
+        p = self.params
+        if ctx.now_s() - self._t0 < p.settle_s:
+            return RUNNING
+        if p.zero_ft and not self._zeroed:
+            ctx.robot.zero_ft()
+            self._zeroed = True
+        self._tried += 1
+        self._one_frame(ctx)
+        if len(self._tag2base) >= p.frames:
+            return self._finish(ctx)
+        if self._tried >= p.max_frames:
+            return Done("not_found", f"{len(self._tag2base)} of {p.frames} detections in {self._tried} frames; "
+                                     f"last: {self._last_reason}")
+        return RUNNING
+
+    def _one_frame(self, ctx: SkillContext) -> None:
+        p = self.params
+        frame = ctx.robot.capture()
+        camera = perception_camera(frame.intrinsics)
+        state = ctx.robot.state()
+        ctx.publish(tm.Image("camera/image", frame.image_rgb))
+        ctx.publish(tm.Pinhole("camera/image", camera.camera_matrix_px, *camera.image_size_px))
+        try:
+            det = tag_detector(p.tag).detect(frame_image(frame), camera, predicted_tag2camera=self._prior)
+        except PerceptionError as exc:
+            self._last_reason = str(exc)
+            ctx.log("warning", f"frame {self._tried}: {exc}")
+            ctx.publish(tm.Text("camera/detections", str(exc), level="WARN"))
+            return
+        self._prior = det.tag2camera
+        tag2base = flange2base(state, ctx.robot.tcp2flange) @ self._camera2flange @ det.tag2camera
+        self._tag2base.append(tag2base)
+        ctx.publish(tm.Points2D("camera/image/corners", det.corners_px, ("A", "B", "C", "D"), (255, 60, 60)))
+        ctx.publish(tm.LineStrips2D("camera/image/reprojected", [outline_px(
+            det.tag2camera, camera.camera_matrix_px, camera.dist_coeffs, p.tag.tag_size_mm)], (60, 255, 60)))
+        ctx.publish(tm.Scalars("plots/perception/detection", [det.reprojection_error_px, det.inlier_count,
+                                                              det.distance_m * 1000],
+                               ("reprojection error px", "inliers", "distance mm")))
+
+    def _finish(self, ctx: SkillContext) -> Done:
+        p = self.params
+        positions = np.array([t[:3, 3] for t in self._tag2base])
+        spread_mm = float(np.max(np.linalg.norm(positions - positions.mean(axis=0), axis=1))) * 1000
+        if spread_mm > p.max_spread_mm:
+            return Done("not_found", f"unstable: detections spread {spread_mm:.2f} mm > {p.max_spread_mm:g} mm")
+        tag2base = average_poses(self._tag2base)
+        port2base = tag2base @ invert(self._tag2port)
+        tilt = cover_tilt_deg(tag2base)
+        ctx.blackboard["tag2base"] = tag2base
+        ctx.blackboard["port2base"] = port2base
+        ctx.blackboard["cover_tilt_deg"] = tilt
+        ctx.publish(tm.Transform("world/estimated/port", port2base, axis_length_m=0.05))
+        ctx.publish(tm.Transform("world/estimated/tag", tag2base, axis_length_m=0.02))
+        ctx.publish(tm.Scalars("plots/perception/cover_tilt_deg", [tilt], ("estimated",)))
+        x, y, z = port2base[:3, 3]
+        return Done("found", f"port at ({x:.4f}, {y:.4f}, {z:.4f}) m, cover tilt {tilt:.2f} deg, "
+                             f"{len(self._tag2base)} frames within {spread_mm:.2f} mm")
