@@ -52,6 +52,15 @@ class Backend(Protocol):
         """Release the backend. Idempotent."""
 
 
+class RecordObserver(Protocol):
+    """Optional backend hook: a backend with ``observe(record)`` sees every record skills
+    publish (a simulation compares estimates with its ground truth and reports the error in
+    its next ``telemetry``). Skills still never see ground truth."""
+
+    def observe(self, record: Record) -> None:
+        """Called for each record a skill publishes. Non-blocking."""
+
+
 class BackendFactory(Protocol):
     """Entry-point object that builds a backend from validated settings."""
 

@@ -83,6 +83,7 @@ class Runner:
         self.clock: SimClock | WallClock = (WallClock if backend.realtime else SimClock)(self.period_s)
         self.observers = list(observers)
         self.backend_name = backend_name
+        self._backend_observe = getattr(backend, "observe", None)
         self.blackboard = Blackboard(mission.spec.blackboard, on_write=self._bb_written)
         self.compiled = compile_mission(mission, self)
         self.labels = self.compiled.labels
@@ -391,6 +392,8 @@ class Runner:
             attempt=self._attempts.get(uid, 1))
 
     def _publish(self, record: Record) -> None:
+        if self._backend_observe is not None:
+            self._backend_observe(record)
         self._notify("on_record", record, self.clock.ticks, self.clock.now_s())
 
     def _log(self, level: str, text: str, state: str) -> None:

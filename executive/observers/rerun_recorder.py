@@ -11,8 +11,10 @@ Entity layout (the default blueprint arranges these):
 - ``world/...``: 3D (robot model, poses, scene) in the robot base frame, metres;
 - ``camera/...``: wrist camera images and 2D overlays; ``plots/...``: time series.
 
-Every row carries the timelines ``sim_time`` (duration, s) and ``tick`` (sequence). The
-recording is flushed and disconnected at the end of the run whatever happened.
+Every row carries the timelines ``sim_time`` (duration, s) and ``tick`` (sequence). High-rate
+series (``Scalars``, joint angles) are buffered and written in columns (``send_columns``), which
+costs a fraction of one ``log`` call per row. The recording is flushed and disconnected at the
+end of the run whatever happened.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from executive import telemetry as tm
 from executive.observers.base import Observer, RunInfo, RunResult, TransitionInfo
 
 APP_ID = "chargehand"
+BATCH_ROWS = 256
 
 
 def default_blueprint() -> rrb.Blueprint:
@@ -77,6 +80,8 @@ class RerunRecorder(Observer):
         if spawn:
             self.rec.spawn(default_blueprint=blueprint)
         self._tick = -1
+        self._time_s = 0.0
+        self._columns: dict[str, tuple[list[int], list[float], list[Any], Any]] = {}
         self._series: set[str] = set()
         self._urdf: dict[str, Any] = {}
         self._regions: tuple[str, ...] = ()
@@ -85,9 +90,29 @@ class RerunRecorder(Observer):
     # -- time --------------------------------------------------------------------------------
     def _at(self, tick: int, time_s: float) -> None:
         if tick != self._tick:
-            self._tick = tick
+            self._tick, self._time_s = tick, time_s
             self.rec.set_time("tick", sequence=tick)
             self.rec.set_time("sim_time", duration=time_s)
+
+    def _buffer(self, path: str, value: Any, make: Any) -> None:
+        """Queue one row of a high-rate series; ``make(values)`` builds its columns."""
+        ticks, times, values, _ = self._columns.setdefault(path, ([], [], [], make))
+        ticks.append(self._tick)
+        times.append(self._time_s)
+        values.append(value)
+        if len(ticks) >= BATCH_ROWS:
+            self._flush_path(path)
+
+    def _flush_path(self, path: str) -> None:
+        ticks, times, values, make = self._columns.pop(path)
+        if ticks:
+            self.rec.send_columns(path, indexes=[rr.TimeColumn("tick", sequence=ticks),
+                                                 rr.TimeColumn("sim_time", duration=times)],
+                                  columns=make(values))
+
+    def _flush_columns(self) -> None:
+        for path in list(self._columns):
+            self._flush_path(path)
 
     # -- hooks -------------------------------------------------------------------------------
     def on_run_start(self, info: RunInfo) -> None:
@@ -148,6 +173,7 @@ class RerunRecorder(Observer):
         if self._closed:
             return
         self._closed = True
+        self._flush_columns()
         self.rec.flush()
         self.rec.disconnect()
 
@@ -158,7 +184,8 @@ class RerunRecorder(Observer):
             if r.names and r.path not in self._series:
                 self._series.add(r.path)
                 log(r.path, rr.SeriesLines(names=list(r.names)), static=True)
-            log(r.path, rr.Scalars(np.asarray(r.values, dtype=np.float64)))
+            self._buffer(r.path, np.asarray(r.values, dtype=np.float64),
+                         lambda rows: rr.Scalars.columns(scalars=np.array(rows)))
         elif isinstance(r, tm.Transform):
             m = np.asarray(r.matrix, dtype=np.float64)
             log(r.path, rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3]))
@@ -204,7 +231,8 @@ class RerunRecorder(Observer):
         for name, value in r.angles.items():
             joint = joints.get(name)
             if joint is not None:
-                self.rec.log(f"{r.path}/joint_transforms", joint.compute_transform(float(value), clamp=False))
+                self._buffer(f"{r.path}/joints/{name}", float(value),
+                             lambda rows, j=joint: j.compute_transform_columns(rows, clamp=False))
 
 
 def read_rows(path: str | Path, entity: str, static: bool = False) -> list[dict[str, Any]]:

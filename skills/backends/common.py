@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from executive import telemetry as tm
 from executive.mission import LimitsSpec
 from hardware.assets import robot_data_share_dir, ur5_urdf_for_pybullet
@@ -29,8 +31,6 @@ def safety_limits(spec: LimitsSpec) -> SafetyLimits:
 
 def robot_model_records(limits: SafetyLimits) -> list[tm.Record]:
     """Static records: the UR5 URDF and the workspace box."""
-    import numpy as np
-
     lo, hi = np.asarray(limits.workspace_min_m), np.asarray(limits.workspace_max_m)
     box2world = np.eye(4)
     box2world[:3, 3] = (lo + hi) / 2
@@ -43,8 +43,10 @@ def robot_model_records(limits: SafetyLimits) -> list[tm.Record]:
 class RobotTelemetry:
     """Per-tick records of a robot: wrench every tick; joints and TCP every ``every`` ticks."""
 
-    def __init__(self, every: int = 5) -> None:
+    def __init__(self, every: int = 5, path_every: int = 25) -> None:
         self.every = max(1, every)
+        self.path_every = max(self.every, path_every)
+        self._path: list[tuple[float, float, float]] = []
 
     def records(self, tick: int, state: RobotState) -> Sequence[tm.Record]:
         w = state.wrench_tcp
@@ -55,6 +57,7 @@ class RobotTelemetry:
         if tick % self.every == 0:
             out.append(tm.JointAngles(ROBOT_ENTITY, dict(zip(JOINT_NAMES, map(float, state.q_rad), strict=True))))
             out.append(tm.Transform("world/tcp", state.tcp2base, axis_length_m=0.05))
-            out.append(tm.Points3D("world/tcp_path", state.tcp2base[:3, 3][None, :], radii_m=0.0015,
-                                   color_rgb=(255, 200, 0)))
+            self._path.append(tuple(float(v) for v in state.tcp2base[:3, 3]))
+            if tick % self.path_every == 0 and len(self._path) > 1:
+                out.append(tm.LineStrip3D("world/tcp_path", np.array(self._path), color_rgb=(255, 200, 0)))
         return out

@@ -44,7 +44,25 @@ class SimBackend:
         self._peak_lateral_n = 0.0
         self._max_depth_m = -1.0
         self._closed = False
+        self._pending: list[tm.Record] = []
+        self.estimate_errors: dict[str, tuple[float, float]] = {}
 
+    def observe(self, record: tm.Record) -> None:
+        """Compare the skills' pose estimates with the ground truth (errors go to the recording
+        and the summary; skills never see them)."""
+        if not isinstance(record, tm.Transform) or not record.path.startswith("world/estimated/"):
+            return
+        what = record.path.rsplit("/", 1)[-1]
+        truth = self.cell.truth()
+        true_pose = {"port": truth.port2base, "tag": truth.tag2base}.get(what)
+        if true_pose is None:
+            return
+        error = invert(true_pose) @ np.asarray(record.matrix)
+        position_mm = float(np.linalg.norm(error[:3, 3])) * 1000
+        angle_deg = float(np.degrees(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1.0, 1.0))))
+        self.estimate_errors[what] = (position_mm, angle_deg)
+        self._pending.append(tm.Scalars(f"plots/perception/{what}_error", [position_mm, angle_deg],
+                                        ("position mm", "rotation deg")))
     def step(self, dt_s: float) -> None:
         self.cell.step(dt_s)
 
@@ -61,6 +79,9 @@ class SimBackend:
         self._peak_force_n = max(self._peak_force_n, float(np.linalg.norm(w[:3])))
         self._peak_lateral_n = max(self._peak_lateral_n, float(np.hypot(w[0], w[1])))
         out = list(self._telemetry.records(tick, state))
+        if self._pending:
+            out += self._pending
+            self._pending = []
         if tick % self._every == 0:
             truth = self.cell.truth()
             self._max_depth_m = max(self._max_depth_m, truth.insertion_depth_m)
@@ -97,6 +118,7 @@ class SimBackend:
             "peak_force_n": round(self._peak_force_n, 2),
             "peak_lateral_force_n": round(self._peak_lateral_n, 2),
             "true_port_m": [round(float(v), 4) for v in port_t],
+            **{f"{k}_estimate_error_mm_deg": [round(v[0], 3), round(v[1], 3)] for k, v in self.estimate_errors.items()},
         }
 
     def close(self) -> None:

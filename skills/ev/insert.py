@@ -15,7 +15,7 @@ from executive import telemetry as tm
 from executive.params import MissionFile, param
 from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
-from perception.contact import load_contact_model
+from perception.contact import ADVANCE, load_contact_model, wrench_features
 from skills.common import force_norm, motion_done, stop_if_moving
 from skills.ev.common import in_port, tcp_in_port
 from skills.ev.cover import _nominal_port
@@ -101,7 +101,9 @@ class SvmInsert(Skill[InsertParams]):
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params
-        self._gate = load_contact_model(p.model or default_model_path()).fast_gate()
+        model = load_contact_model(p.model or default_model_path())
+        self._normalizers = model.normalizers_
+        self._gate = model.fast_gate()
         self._port = np.asarray(ctx.blackboard["port2base"], float)
         x, y, z = tcp_in_port(ctx.robot.state(), self._port)
         self._cmd = np.array([x, y, z])
@@ -145,9 +147,11 @@ class SvmInsert(Skill[InsertParams]):
         axial_blocked = -wrench[2] > p.max_axial_force_n
         in_contact = float(np.linalg.norm(wrench[:3])) >= p.contact_force_n
         value = self._gate.decision(wrench) if in_contact else 1.0
-        advance = value > 0 and not axial_blocked
-        ctx.publish(tm.Scalars("plots/insert/gate", [value, float(advance), -wrench[2]],
-                               ("svm decision value", "advance", "push N")))
+        advance = (not in_contact or self._gate(wrench) == ADVANCE) and not axial_blocked
+        features = wrench_features(wrench[None, :], self._normalizers)[0]
+        ctx.publish(tm.Scalars("plots/insert/features", features, ("X1 force", "X2 moment")))
+        ctx.publish(tm.Scalars("plots/insert/gate", [value, float(advance), -wrench[2], depth * 1000],
+                               ("svm decision value", "advance", "push N", "depth mm")))
         if advance:
             near = self._cmd[2] >= -p.contact_zone_m
             self._cmd[2] = min(self._cmd[2] + (p.step_m if near else p.free_step_m), p.target_depth_m + p.step_m)
