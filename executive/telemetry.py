@@ -54,12 +54,14 @@ class LineStrip3D:
 
 @dataclass(frozen=True, slots=True)
 class Box3D:
-    """A box: ``half_sizes_m`` (3,), placed by ``box2parent`` (4, 4)."""
+    """A box: ``half_sizes_m`` (3,), placed by ``box2parent`` (4, 4); drawn as edges unless
+    ``solid``."""
 
     path: str
     half_sizes_m: tuple[float, float, float]
     box2parent: NDArray[np.float64]
     color_rgb: tuple[int, int, int] | None = None
+    solid: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,11 +114,13 @@ class Text:
 
 @dataclass(frozen=True, slots=True)
 class RobotModel:
-    """A URDF to show once (static): its links are logged under ``path``."""
+    """A URDF to show once (static), its root link placed at ``root2parent`` (4, 4, metres) in
+    the frame of ``path``'s parent entity; ``package_root`` resolves ``package://`` meshes."""
 
     path: str
     urdf_file: str
     package_root: str = ""
+    root2parent: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True, slots=True)

@@ -35,23 +35,32 @@ BATCH_ROWS = 256
 
 
 def default_blueprint() -> rrb.Blueprint:
-    """State timeline and transition log beside the 3D scene, camera and plots."""
+    """The 3D cell and the wrist camera on the left; the state lanes, time series (wrench,
+    insertion gate, perception, ground truth) and the transition log on the right."""
+    eye = rrb.EyeControls3D(position=(-0.45, -0.9, 0.95), look_target=(0.55, 0.12, 0.42), eye_up=(0.0, 0.0, 1.0))
+    plots = rrb.Tabs(
+        rrb.TimeSeriesView(origin="plots", contents=["plots/force_n", "plots/torque_nm"], name="wrench"),
+        rrb.TimeSeriesView(origin="plots/insert", name="insertion gate"),
+        rrb.TimeSeriesView(origin="plots/perception", name="perception"),
+        rrb.TimeSeriesView(origin="plots/truth", name="ground truth"),
+        name="time series",
+    )
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(origin="world", name="cell"),
-                rrb.Spatial2DView(origin="camera", name="wrist camera"),
+                rrb.Spatial3DView(origin="world", name="cell", eye_controls=eye),
+                rrb.Spatial2DView(origin="camera/image", name="wrist camera"),
                 row_shares=[3, 2],
             ),
             rrb.Vertical(
                 rrb.StateTimelineView(origin="executive", name="states"),
-                rrb.TimeSeriesView(origin="plots", name="forces and figures"),
+                plots,
                 rrb.TextLogView(origin="executive", name="transitions and log"),
                 row_shares=[2, 3, 2],
             ),
             column_shares=[3, 2],
         ),
-        collapse_panels=False,
+        collapse_panels=True,
     )
 
 
@@ -198,7 +207,7 @@ class RerunRecorder(Observer):
         elif isinstance(r, tm.Box3D):
             m = np.asarray(r.box2parent, dtype=np.float64)
             log(r.path, rr.Boxes3D(half_sizes=[r.half_sizes_m], centers=[m[:3, 3]],
-                                   colors=_rgb(r.color_rgb), fill_mode="solid"),
+                                   colors=_rgb(r.color_rgb), fill_mode="solid" if r.solid else "majorwireframe"),
                 rr.Transform3D(mat3x3=m[:3, :3]) if not np.allclose(m[:3, :3], np.eye(3)) else rr.Transform3D())
         elif isinstance(r, tm.Image):
             image = rr.Image(r.rgb)
@@ -218,10 +227,20 @@ class RerunRecorder(Observer):
             self._log_joints(r)
 
     def _log_urdf(self, r: tm.RobotModel) -> None:
+        """Log the model's meshes under the parent of ``r.path`` with frames prefixed by the
+        last path part, and attach its root link to the parent entity's frame."""
         if r.package_root:
             os.environ["ROS_PACKAGE_PATH"] = r.package_root
-        tree = rr.urdf.UrdfTree.from_file_path(r.urdf_file, entity_path_prefix=r.path)
+        parent, _, name = r.path.rpartition("/")
+        tree = rr.urdf.UrdfTree.from_file_path(r.urdf_file, entity_path_prefix=parent or None,
+                                               frame_prefix=f"{name}/",
+                                               static_transform_entity_path=f"{r.path}/tf_static")
         tree.log_urdf_to_recording(self.rec)
+        m = np.eye(4) if r.root2parent is None else np.asarray(r.root2parent, dtype=np.float64)
+        root_frame = f"{name}/{tree.root_link().name}"
+        self.rec.log(f"{r.path}/root", rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3],
+                                                       parent_frame=f"tf#/{parent}" if parent else "tf#/",
+                                                       child_frame=root_frame), static=True)
         self._urdf[r.path] = {j.name: j for j in tree.joints() if j.joint_type != "fixed"}
 
     def _log_joints(self, r: tm.JointAngles) -> None:

@@ -16,7 +16,7 @@ from pydantic import Field
 from executive import telemetry as tm
 from executive.mission import LimitsSpec
 from hardware.sim import CellConfig, ChargingCell
-from hardware.transforms import invert
+from hardware.transforms import invert, pose_from_pos_quat
 from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
 
 
@@ -97,13 +97,22 @@ class SimBackend:
         truth = self.cell.truth()
         records = [r for r in robot_model_records(self.limits) if not isinstance(r, tm.RobotModel)]
         return [
-            tm.RobotModel("world/robot", str(self.cell.display_urdf_path)),
-            tm.RobotModel("world/port", str(self.cell.port_urdf_path)),
+            tm.RobotModel("world/robot", str(self.cell.display_urdf_path), root2parent=self._body_pose("robot")),
+            tm.RobotModel("world/port", str(self.cell.port_urdf_path), root2parent=self._body_pose("port")),
             *records,
             tm.Transform("world/truth/port", truth.port2base, axis_length_m=0.05),
             tm.Transform("world/truth/tag", truth.tag2base, axis_length_m=0.02),
             tm.Transform("world/truth/camera2flange", truth.camera2flange),
         ]
+
+    def _body_pose(self, which: str) -> np.ndarray:
+        """Pose of a PyBullet body's root link in base (the cell's world), (4, 4)."""
+        import pybullet as p
+
+        scene = self.cell.scene
+        body = scene.robot if which == "robot" else scene.port
+        pos, q_xyzw = p.getBasePositionAndOrientation(body, physicsClientId=scene.client)
+        return pose_from_pos_quat(pos, q_xyzw)
 
     def summary(self) -> dict[str, Any]:
         truth = self.cell.truth()

@@ -132,7 +132,6 @@ class LocatePort(Skill[LocateParams]):
         camera = perception_camera(frame.intrinsics)
         state = ctx.robot.state()
         ctx.publish(tm.Image("camera/image", frame.image_rgb))
-        ctx.publish(tm.Pinhole("camera/image", camera.camera_matrix_px, *camera.image_size_px))
         try:
             det = tag_detector(p.tag).detect(frame_image(frame), camera, predicted_tag2camera=self._prior)
         except PerceptionError as exc:
