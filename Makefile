@@ -3,8 +3,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-# switches to missions/ev_charging.yaml once the simulated cell lands
-DEMO_MISSION ?= missions/mock_demo.yaml
+# the EV charging mission in the simulated cell, headless
+DEMO_MISSION ?= missions/ev_charging.yaml
 
 .PHONY: demo test bench install clean
 
