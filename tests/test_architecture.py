@@ -47,3 +47,10 @@ def test_no_relative_imports_hide_dependencies():
     rel = [f"{p.relative_to(REPO)}:{n.lineno}" for pkg in OURS for p in (REPO / pkg).rglob("*.py")
            for n in ast.walk(ast.parse(p.read_text())) if isinstance(n, ast.ImportFrom) and n.level > 0]
     assert not rel, rel
+
+
+def test_every_module_is_listed_in_the_architecture_doc():
+    doc = (REPO / "docs" / "architecture.md").read_text()
+    missing = [str(p.relative_to(REPO)) for pkg in sorted(OURS) for p in sorted((REPO / pkg).rglob("*.py"))
+               if f"`{p.relative_to(REPO)}`" not in doc]
+    assert not missing, f"add a line to docs/architecture.md for: {missing}"

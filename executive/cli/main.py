@@ -39,11 +39,13 @@ class _BrokenCommand:
 
 
 def builtin_commands() -> list[Any]:
+    from executive.cli.campaign_cmd import CampaignCommand
     from executive.cli.commands import GraphCommand, SchemaCommand, SkillsCommand, ValidateCommand
     from executive.cli.inspect_cmd import InspectCommand
     from executive.cli.run_cmd import RunCommand
 
-    return [RunCommand(), ValidateCommand(), InspectCommand(), SkillsCommand(), GraphCommand(), SchemaCommand()]
+    return [RunCommand(), ValidateCommand(), InspectCommand(), CampaignCommand(), SkillsCommand(), GraphCommand(),
+            SchemaCommand()]
 
 
 def build_parser() -> argparse.ArgumentParser:

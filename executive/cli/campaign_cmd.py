@@ -1,0 +1,141 @@
+"""``chargehand campaign``: run one mission over many seeds and report the success rate.
+
+The mission (with its overrides) is checked once, before any run. Each seed runs in a worker
+process with its own backend (for the simulation: its own randomized scene), optionally
+writing one recording per seed. The report lists every seed's outcome, failing state and
+figures, and the success rate with a 95% Wilson interval.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing as mp
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+from executive.cli.commands import add_override_args, overrides_of
+from executive.errors import ChargehandError
+from executive.load import load_mission
+from executive.registry import load_backends, load_skills
+from executive.runner import Runner
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0:20"`` (start:stop, stop excluded), ``"3,5,8"`` or ``"7"``."""
+    try:
+        if ":" in text:
+            start, stop = (int(v) for v in text.split(":", 1))
+            seeds = list(range(start, stop))
+        else:
+            seeds = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ChargehandError(f"--seeds: expected START:STOP or a comma list of integers, found '{text}'") from None
+    if not seeds:
+        raise ChargehandError(f"--seeds: '{text}' selects no seed")
+    return seeds
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95% Wilson score interval of a success rate."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def run_one(mission_path: str, overrides: list[str], seed: int, rrd_dir: str | None) -> dict[str, Any]:
+    """Run the mission once with ``seed`` (in a worker process). Blocks for the run."""
+    backends = load_backends()
+    mission = load_mission(mission_path, load_skills(), backends, overrides)
+    name = mission.spec.robot.backend
+    t0 = time.time()
+    backend = backends.get(name)().create(mission.backend_settings, mission.spec.limits, seed)
+    observers: list[Any] = []
+    recorder = None
+    try:
+        if rrd_dir:
+            from executive.observers.rerun_recorder import RerunRecorder
+
+            recorder = RerunRecorder(Path(rrd_dir) / f"{mission.name}-seed{seed:04d}.rrd")
+            observers.append(recorder)
+        result = Runner(mission, backend, seed=seed, observers=observers, backend_name=name).run()
+    finally:
+        if recorder is not None:
+            recorder.close()
+        backend.close()
+    return {"seed": seed, "outcome": result.outcome, "exit_code": result.exit_code,
+            "failed_state": result.failed_state or "", "failure": result.failure if result.exit_code else "",
+            "sim_time_s": round(result.sim_time_s, 3), "wall_time_s": round(time.time() - t0, 3),
+            **{k: v for k, v in result.summary.items() if isinstance(v, (int, float, str, bool))}}
+
+
+class CampaignCommand:
+    name = "campaign"
+    help = "run a mission over many seeds (randomized scenes) and report the success rate"
+    description = ("Check a mission once, then run it for every seed in worker processes and\n"
+                   "report each outcome, the failing states and the success rate.\n\nexamples:\n"
+                   "  chargehand campaign missions/ev_charging.yaml --seeds 0:20\n"
+                   "  chargehand campaign missions/ev_charging.yaml --seeds 0:200 --jobs 2 --json > c.json\n"
+                   "  chargehand campaign missions/ev_charging.yaml --seeds 3,17 --rrd-dir runs/campaign")
+
+    def configure(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("mission", metavar="MISSION.yaml")
+        parser.add_argument("--seeds", default="0:20", help="START:STOP (stop excluded) or a comma list (default 0:20)")
+        parser.add_argument("--jobs", type=int, default=max(1, (mp.cpu_count() or 1)), help="worker processes")
+        parser.add_argument("--rrd-dir", help="write one recording per seed in this folder")
+        parser.add_argument("--json", action="store_true", help="print the report as JSON")
+        add_override_args(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        seeds = parse_seeds(args.seeds)
+        if args.jobs < 1:
+            raise ChargehandError(f"--jobs: expected at least 1, found {args.jobs}")
+        overrides = overrides_of(args)
+        load_mission(args.mission, load_skills(), load_backends(), overrides)  # all checks, before any run
+        rows: list[dict[str, Any]] = []
+        t0 = time.time()
+        context = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
+        with ProcessPoolExecutor(max_workers=min(args.jobs, len(seeds)), mp_context=context) as pool:
+            futures = {pool.submit(run_one, args.mission, overrides, s, args.rrd_dir): s for s in seeds}
+            try:
+                for future in as_completed(futures):
+                    seed = futures[future]
+                    try:
+                        row = future.result()
+                    except Exception as exc:  # a crashed worker is a failed trial, with its reason
+                        row = {"seed": seed, "outcome": "error", "exit_code": 4, "failed_state": "",
+                               "failure": f"{type(exc).__name__}: {exc}"}
+                    rows.append(row)
+                    if not args.json:
+                        print(f"seed {row['seed']:5d}: {row['outcome']:10s} {row['failed_state']} "
+                              f"{row['failure'][:100]}".rstrip(), flush=True)
+            except KeyboardInterrupt:
+                for f in futures:
+                    f.cancel()
+                print("chargehand: campaign interrupted; reporting the finished runs", file=sys.stderr)
+        rows.sort(key=lambda r: r["seed"])
+        ok = sum(1 for r in rows if r["exit_code"] == 0)
+        low, high = wilson_interval(ok, len(rows))
+        failures: dict[str, int] = {}
+        for r in rows:
+            if r["exit_code"]:
+                key = f"{r['failed_state'] or r['outcome']}"
+                failures[key] = failures.get(key, 0) + 1
+        report = {"mission": args.mission, "runs": len(rows), "succeeded": ok,
+                  "success_rate": ok / len(rows) if rows else 0.0, "wilson95": [low, high],
+                  "failures_by_state": failures, "wall_time_s": round(time.time() - t0, 1), "seeds": rows}
+        if args.json:
+            print(json.dumps(report, indent=2))
+        else:
+            print(f"\n{ok} of {len(rows)} succeeded ({100 * report['success_rate']:.1f}%, 95% interval "
+                  f"{100 * low:.1f}-{100 * high:.1f}%) in {report['wall_time_s']} s wall")
+            for state, count in sorted(failures.items(), key=lambda kv: -kv[1]):
+                print(f"  {count} x {state}")
+        return 0 if ok == len(rows) else 1
