@@ -86,12 +86,15 @@ root:
             slow_zone_m: 0.01
             overshoot_m: 0.006
             compression_m: 0.0004
+            max_correction_m: 0.005
+            accel_mps2: 0.5
           on: {contact: slide, no_contact: failed}
         slide:
           skill: l_slide
           params:
             cover_face_z_m: *cover_face
             press_m: 0.0004
+            press_speed_mps: 0.005
             slide_m: 0.04
             direction: 1.0
             slide_speed_mps: 0.02
@@ -99,6 +102,9 @@ root:
             probe_point_m: [0.0, -0.02]     # above the socket: the open cover is far from here
             probe_depth_m: 0.0015
             probe_force_n: 4.0
+            speed_mps: 0.05
+            slide_accel_mps2: 0.2
+            accel_mps2: 0.5
           on: {opened: opened, cover_stuck: cover_stuck}
 
     insert:
@@ -118,12 +124,15 @@ root:
                 contact_zone_m: 0.004
                 step_m: 0.001
                 step_speed_mps: 0.02
+                step_accel_mps2: 0.5
                 settle_ticks: 3
                 average_ticks: 3
                 correction_m: 0.0002
+                contact_force_n: 2.0
                 max_axial_force_n: 25.0
                 relieve_m: 0.0005
                 max_corrections: 25
+                progress_m: 0.0005
                 max_force_n: 80.0
               on: {inserted: done, jammed: failed, force_limit: failed}
           outcomes: [done, failed]

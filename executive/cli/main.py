@@ -11,6 +11,7 @@ Exit codes: 0 success, 1 the mission or operation failed, 2 invalid input, 3 pre
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from typing import Any
@@ -101,6 +102,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("chargehand: interrupted", file=sys.stderr)
         return 3
+    except BrokenPipeError:  # output piped into e.g. `head`: stop writing, no traceback
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ from pydantic import Field
 from executive import telemetry as tm
 from executive.mission import LimitsSpec
 from hardware.sim import CellConfig, ChargingCell
+from hardware.sim.tool import MOUNT_JOINTS
 from hardware.transforms import invert, pose_from_pos_quat
 from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
 
@@ -45,6 +46,7 @@ class SimBackend:
         self._max_depth_m = -1.0
         self._closed = False
         self._pending: list[tm.Record] = []
+        self._mount = set(MOUNT_JOINTS)
         self.estimate_errors: dict[str, tuple[float, float]] = {}
 
     def observe(self, record: tm.Record) -> None:
@@ -85,7 +87,10 @@ class SimBackend:
         if tick % self._every == 0:
             truth = self.cell.truth()
             self._max_depth_m = max(self._max_depth_m, truth.insertion_depth_m)
-            out.append(tm.JointAngles("world/port", {"cover_hinge": np.radians(truth.cover_angle_deg)}))
+            joints = self.cell.joint_positions()
+            cover = joints.pop("cover_hinge")
+            out.append(tm.JointAngles("world/robot", {k: v for k, v in joints.items() if k in self._mount}))
+            out.append(tm.JointAngles("world/port", {"cover_hinge": cover}))
             out.append(tm.Scalars("plots/truth/cover_angle_deg", [truth.cover_angle_deg], ("cover",)))
             out.append(tm.Scalars("plots/truth/insertion_mm", [truth.insertion_depth_m * 1000,
                                                                truth.lateral_offset_m * 1000],

@@ -69,6 +69,7 @@ class TouchParams(SkillParams):
                                  doc="how far the TCP stops past the face at the threshold (mount compliance)")
     correct_depth: bool = param(True, doc="shift port2base along its axis so the face is where it was touched")
     max_correction_m: float = param(0.005, unit="m", gt=0, le=0.05, doc="larger depth errors are 'no_contact'")
+    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="TCP acceleration")
 
 
 class TouchCover(Skill[TouchParams]):
@@ -99,13 +100,13 @@ class TouchCover(Skill[TouchParams]):
             self._phase = "slow"
             self._send_slow(ctx)
         else:
-            ctx.robot.move_linear(in_port(self._port, x, y, self._slow_z), p.fast_speed_mps, 0.5,
+            ctx.robot.move_linear(in_port(self._port, x, y, self._slow_z), p.fast_speed_mps, p.accel_mps2,
                                   stop_on_force_n=p.force_threshold_n)
 
     def _send_slow(self, ctx: SkillContext) -> None:
         p = self.params
         end = in_port(self._port, *self._xy, p.cover_face_z_m + p.overshoot_m)
-        ctx.robot.move_linear(end, p.contact_speed_mps, 0.5, stop_on_force_n=p.force_threshold_n)
+        ctx.robot.move_linear(end, p.contact_speed_mps, p.accel_mps2, stop_on_force_n=p.force_threshold_n)
 
     def tick(self, ctx: SkillContext) -> Status:
         p = self.params
@@ -146,6 +147,7 @@ class _Phase(Enum):
 class SlideParams(SkillParams):
     cover_face_z_m: float = param(-0.0045, unit="m", ge=-0.1, le=0.0, doc="cover face along the port axis")
     press_m: float = param(0.0004, unit="m", ge=0, le=0.005, doc="extra push after contact, keeps light contact")
+    press_speed_mps: float = param(0.005, unit="m/s", gt=0, le=0.05, doc="speed of the press")
     slide_m: float = param(0.04, unit="m", gt=0, le=0.2, doc="sideways travel (port x)")
     direction: float = param(1.0, ge=-1, le=1, doc="+1 slides to the right (+x port), -1 to the left")
     slide_speed_mps: float = param(0.02, unit="m/s", gt=0, le=0.1, doc="slide speed")
@@ -156,6 +158,8 @@ class SlideParams(SkillParams):
                                  doc="probe this far past the closed cover face (stays in front of the housing)")
     probe_force_n: float = param(4.0, unit="N", gt=0, le=50, doc="contact at the probe means the cover is shut")
     speed_mps: float = param(0.05, unit="m/s", gt=0, le=0.25, doc="speed of the other moves")
+    slide_accel_mps2: float = param(0.2, unit="m/s^2", gt=0, le=5, doc="acceleration of the press and the slide")
+    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="acceleration of the other moves")
 
 
 class LSlide(Skill[SlideParams]):
@@ -179,7 +183,7 @@ class LSlide(Skill[SlideParams]):
         self._phase = _Phase.PRESS
         p = self.params
         x, y, z = self._start
-        ctx.robot.move_linear(in_port(self._port, x, y, z + p.press_m), 0.005, 0.2)
+        ctx.robot.move_linear(in_port(self._port, x, y, z + p.press_m), p.press_speed_mps, p.slide_accel_mps2)
 
     def tick(self, ctx: SkillContext) -> Status:
         p = self.params
@@ -198,22 +202,23 @@ class LSlide(Skill[SlideParams]):
         if self._phase is _Phase.PRESS:
             self._phase = _Phase.SLIDE
             end = in_port(self._port, x + p.direction * p.slide_m, y, z + p.press_m)
-            ctx.robot.move_linear(end, p.slide_speed_mps, 0.2)
+            ctx.robot.move_linear(end, p.slide_speed_mps, p.slide_accel_mps2)
         elif self._phase is _Phase.SLIDE:
             self._phase = _Phase.BACK
             end = in_port(self._port, x + p.direction * p.slide_m, y, p.cover_face_z_m - p.back_off_m)
-            ctx.robot.move_linear(end, p.speed_mps, 0.5)
+            ctx.robot.move_linear(end, p.speed_mps, p.accel_mps2)
         elif self._phase is _Phase.BACK:
             self._phase = _Phase.PROBE
             px, py = p.probe_point_m
-            ctx.robot.move_linear(in_port(self._port, px, py, p.cover_face_z_m - p.back_off_m), p.speed_mps, 0.5)
+            ctx.robot.move_linear(in_port(self._port, px, py, p.cover_face_z_m - p.back_off_m), p.speed_mps,
+                                  p.accel_mps2)
             self._probe_sent = False
         elif self._phase is _Phase.PROBE:
             if not self._probe_sent:
                 self._probe_sent = True
                 px, py = p.probe_point_m
-                ctx.robot.move_linear(in_port(self._port, px, py, p.cover_face_z_m + p.probe_depth_m), p.speed_mps, 0.5,
-                                      stop_on_force_n=p.probe_force_n)
+                ctx.robot.move_linear(in_port(self._port, px, py, p.cover_face_z_m + p.probe_depth_m), p.speed_mps,
+                                      p.accel_mps2, stop_on_force_n=p.probe_force_n)
                 return RUNNING
             return self._back_from_probe(ctx, "opened", f"probe found no cover; peak lateral force during the "
                                                         f"slide {self._peak_lateral_n:.1f} N")
@@ -226,7 +231,7 @@ class LSlide(Skill[SlideParams]):
         self._phase = _Phase.CLEAR
         self._result = (outcome, reason)
         px, py = p.probe_point_m
-        ctx.robot.move_linear(in_port(self._port, px, py, p.cover_face_z_m - p.back_off_m), p.speed_mps, 0.5)
+        ctx.robot.move_linear(in_port(self._port, px, py, p.cover_face_z_m - p.back_off_m), p.speed_mps, p.accel_mps2)
         return RUNNING
 
     def stop(self, ctx: SkillContext) -> None:

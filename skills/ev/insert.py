@@ -66,6 +66,7 @@ class InsertParams(SkillParams):
     contact_zone_m: float = param(0.004, unit="m", ge=0, le=0.05, doc="small steps from this far before the opening")
     step_m: float = param(0.001, unit="m", gt=0, le=0.01, doc="step length in contact")
     step_speed_mps: float = param(0.02, unit="m/s", gt=0, le=0.1, doc="speed of a step")
+    step_accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="acceleration of a step")
     settle_ticks: int = param(3, ge=0, le=100, doc="ticks to wait after a step before reading the wrench")
     average_ticks: int = param(3, ge=1, le=100, doc="wrench readings averaged per decision")
     correction_m: float = param(0.0002, unit="m", gt=0, le=0.005, doc="the minimum lateral correction step")
@@ -172,7 +173,7 @@ class SvmInsert(Skill[InsertParams]):
             ctx.publish(tm.Scalars("plots/insert/correction", [step[0] * 1000, step[1] * 1000],
                                    ("dx mm", "dy mm")))
         target = in_port(self._port, *self._cmd)
-        ctx.robot.move_linear(target, p.step_speed_mps, 0.5)
+        ctx.robot.move_linear(target, p.step_speed_mps, p.step_accel_mps2)
         self._phase = _Phase.MOVING
         return RUNNING
 
