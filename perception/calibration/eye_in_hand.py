@@ -57,6 +57,19 @@ def board_poses(views: Sequence[BoardView], board: Chessboard, intrinsics: Camer
     return poses
 
 
+def view_rms_px(views: Sequence[BoardView], poses: Sequence[FloatArray], board: Chessboard,
+                intrinsics: CameraIntrinsics) -> list[float]:
+    """Per view, the RMS distance (px) between the detected corners and the board projected
+    with its pose ``board2camera`` (4x4, m)."""
+    points = board.object_points_m()
+    out = []
+    for view, pose in zip(views, poses):
+        rvec, _ = cv2.Rodrigues(pose[:3, :3])
+        projected, _ = cv2.projectPoints(points, rvec, pose[:3, 3], intrinsics.camera_matrix_px, intrinsics.dist_coeffs)
+        out.append(float(np.sqrt(np.mean(np.sum((projected.reshape(-1, 2) - view.corners_px.reshape(-1, 2)) ** 2, axis=1)))))
+    return out
+
+
 def calibrate_eye_in_hand(
     images: Sequence[NDArray],
     names: Sequence[str],
@@ -65,6 +78,8 @@ def calibrate_eye_in_hand(
     intrinsics: CameraIntrinsics | None = None,
     methods: str | Sequence[str] = "all",
     min_views: int = 5,
+    max_view_rms_px: float = 1.0,
+    outlier_factor: float = 5.0,
 ) -> EyeInHandCalibration:
     """``camera2flange`` from chessboard images taken at known flange poses.
 
@@ -75,6 +90,11 @@ def calibrate_eye_in_hand(
         board: the chessboard (fixed in the base frame during the run).
         intrinsics: the camera model; None estimates it from the same images.
         methods: one method name or ``"all"``.
+        max_view_rms_px, outlier_factor: a view whose board reprojection RMS exceeds both
+            ``max_view_rms_px`` and ``outlier_factor`` x the median view's is left out (with a
+            reason): its corners were disturbed (part of the board hidden, glare, a grid found
+            in the wrong place), and one such view ruined a simulated calibration (13 deg).
+            With estimated intrinsics they are estimated again without it.
 
     Raises:
         InvalidInput: lengths differ. CalibrationError: too few usable views, degenerate motion.
@@ -85,13 +105,30 @@ def calibrate_eye_in_hand(
     if len(views) < min_views:
         raise too_few_views_error(board, len(views), len(images), min_views, reasons)
     estimated = intrinsics is None
-    if intrinsics is None:
-        sizes = {(int(image.shape[1]), int(image.shape[0])) for image in images}
-        if len(sizes) != 1:
-            raise CalibrationError(f"images differ in size: {sorted(sizes)}")
-        intrinsics = calibrate_from_views(views, board, sizes.pop(), rejected, reasons).intrinsics
-    robot = [np.asarray(pose, dtype=np.float64) for pose, name in zip(flange2base, names) if name not in rejected]
+    sizes = {(int(image.shape[1]), int(image.shape[0])) for image in images}
+    if estimated and len(sizes) != 1:
+        raise CalibrationError(f"images differ in size: {sorted(sizes)}")
+    given = intrinsics
+
+    def camera_model(used: Sequence[BoardView]) -> CameraIntrinsics:
+        return given if given is not None else calibrate_from_views(used, board, next(iter(sizes)), rejected, reasons).intrinsics
+
+    intrinsics = camera_model(views)
     boards = board_poses(views, board, intrinsics)
+    rms = view_rms_px(views, boards, board, intrinsics)
+    limit = max(max_view_rms_px, outlier_factor * float(np.median(rms)))
+    if max(rms) > limit:
+        for view, value in zip(views, rms):
+            if value > limit:
+                rejected.append(view.name)
+                reasons.append(f"{view.name}: board reprojection RMS {value:.2f} px > {limit:.2f} px "
+                               f"(corners disturbed: board partly hidden, glare, or a wrong grid)")
+        views = [view for view, value in zip(views, rms) if value <= limit]
+        if len(views) < min_views:
+            raise too_few_views_error(board, len(views), len(images), min_views, reasons)
+        intrinsics = camera_model(views)
+        boards = board_poses(views, board, intrinsics)
+    robot = [np.asarray(pose, dtype=np.float64) for pose, name in zip(flange2base, names) if name not in rejected]
     results = calibrate_hand_eye_methods(robot, boards, methods)
     chosen = best_result(results) if (methods == "all" or len(results) > 1) else next(iter(results.values()))
     return EyeInHandCalibration(intrinsics, estimated, results, chosen, boards, [v.name for v in views], rejected, reasons)

@@ -1,8 +1,10 @@
 """``chargehand calibrate camera|hand-eye``: intrinsics and eye-in-hand calibration from images.
 
 The image (and robot pose) source is :meth:`CalibrateCommand.collect`; a subclass can override
-it (and add options in :meth:`configure_hand_eye` / :meth:`configure_camera`) to take views
-from the simulated robot instead of a folder and a poses file.
+it (and add options in :meth:`configure_hand_eye` / :meth:`configure_camera`, and a board in
+:meth:`default_board`) to take views from the simulated robot instead of a folder and a poses
+file. A source may also report the camera's intrinsics and, in simulation, the true mount
+(:class:`CollectedViews`); the error against it is then printed per method.
 """
 
 from __future__ import annotations
@@ -20,20 +22,29 @@ from perception.calibration.files import load_intrinsics, save_hand_eye, save_in
 from perception.calibration.handeye import HAND_EYE_METHODS
 from perception.calibration.intrinsics import calibrate_camera
 from perception.calibration.poses import load_robot_poses
-from perception.cli.common import EXIT_OK, PerceptionCommand
+from perception.camera import CameraIntrinsics
+from perception.cli.common import EXIT_OK, PerceptionCommand, check_output_path
 from perception.errors import FileFormatError, InvalidInput
-from perception.geometry import rotvec_translation_from_matrix
+from perception.geometry import pose_error, rotvec_translation_from_matrix
 from perception.images import list_images, load_image
 
 FloatArray = NDArray[np.float64]
 
 
 class CollectedViews(NamedTuple):
-    """Calibration input: images, the flange pose per image (None for intrinsics), their names."""
+    """Calibration input: images, the flange pose per image (None for intrinsics), their names.
+
+    Optional, from sources that know them: ``intrinsics`` the camera reports (used for
+    hand-eye when ``--intrinsics`` is not given; None: estimate from the images),
+    ``camera2flange_true`` (4x4, m: simulation only; the error is printed), and ``source``
+    (one line describing where the views came from)."""
 
     images: list[NDArray[np.uint8]]
     flange2base: list[FloatArray] | None
     names: list[str]
+    intrinsics: CameraIntrinsics | None = None
+    camera2flange_true: FloatArray | None = None
+    source: str = ""
 
 
 class CalibrateCommand(PerceptionCommand):
@@ -49,7 +60,9 @@ class CalibrateCommand(PerceptionCommand):
         "examples:\n"
         "  chargehand calibrate camera --images calib/ --board 9x6 --square-mm 25 -o K.yaml\n"
         "  chargehand calibrate hand-eye --images calib/ --poses calib/poses.csv --board 9x6 \\\n"
-        "      --square-mm 25 --intrinsics K.yaml --method all -o camera2flange.yaml\n\n"
+        "      --square-mm 25 --intrinsics K.yaml --method all -o camera2flange.yaml\n"
+        "  chargehand calibrate hand-eye --images calib/ --poses calib/poses.csv --board 9x6 \\\n"
+        "      --square-mm 25 --intrinsics K.yaml --method all --choose tsai -o camera2flange.yaml\n\n"
         "exit codes: 0 calibrated, 1 calibration failed, 2 invalid input (files, board size)"
     )
 
@@ -64,8 +77,8 @@ class CalibrateCommand(PerceptionCommand):
 
     def _board_options(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("--images", type=Path, help="folder of chessboard images (png, jpg, ...)")
-        parser.add_argument("--board", required=True, help="inner corners COLUMNSxROWS, e.g. 9x6")
-        parser.add_argument("--square-mm", type=float, required=True, help="square side, mm")
+        parser.add_argument("--board", help="inner corners COLUMNSxROWS, e.g. 9x6 (required)")
+        parser.add_argument("--square-mm", type=float, help="square side, mm (required)")
         parser.add_argument("-o", "--output", type=Path, required=True, help="YAML file to write")
 
     def configure_camera(self, parser: argparse.ArgumentParser) -> None:
@@ -77,7 +90,26 @@ class CalibrateCommand(PerceptionCommand):
         self._board_options(parser)
         parser.add_argument("--poses", type=Path, help="flange2base per image: .csv (x,y,z m, rx,ry,rz rad) or .yaml")
         parser.add_argument("--intrinsics", type=Path, default=None, help="intrinsics YAML (default: estimate from the images)")
-        parser.add_argument("--method", default="all", help=f"{' | '.join(HAND_EYE_METHODS)} | all (default all: keep the smallest spread)")
+        parser.add_argument("--method", default="tsai",
+                            help=f"{' | '.join(HAND_EYE_METHODS)} | all (default tsai, the paper's; all: run every method)")
+        parser.add_argument("--choose", default="spread",
+                            help="with --method all, the result written as camera2flange: a method name, or spread "
+                                 "(the smallest board spread; default)")
+
+    def default_board(self, args: argparse.Namespace) -> Chessboard | None:
+        """The board when ``--board``/``--square-mm`` are not given (None: they are required).
+        A source that knows its board (the simulated cell) returns it."""
+        return None
+
+    def board(self, args: argparse.Namespace) -> Chessboard:
+        """The chessboard from ``--board`` and ``--square-mm``, or :meth:`default_board`."""
+        if args.board is None and args.square_mm is None:
+            board = self.default_board(args)
+            if board is not None:
+                return board
+        if args.board is None or args.square_mm is None:
+            raise InvalidInput("--board and --square-mm are required (inner corners COLUMNSxROWS and the square side in mm)")
+        return Chessboard.parse(args.board, args.square_mm)
 
     def collect(self, args: argparse.Namespace) -> CollectedViews:
         """Images (and, for hand-eye, ``flange2base`` per image) from ``--images`` / ``--poses``.
@@ -107,7 +139,8 @@ class CalibrateCommand(PerceptionCommand):
         return CollectedViews(images, [poses[name] for name in names], names)
 
     def execute(self, args: argparse.Namespace) -> int:
-        board = Chessboard.parse(args.board, args.square_mm)
+        check_output_path(args.output, "-o")
+        board = self.board(args)
         if args.target == "camera":
             return self._camera(args, board)
         return self._hand_eye(args, board)
@@ -131,25 +164,44 @@ class CalibrateCommand(PerceptionCommand):
         method = str(args.method).lower()
         if method != "all" and method not in HAND_EYE_METHODS:
             raise InvalidInput(f"--method: expected one of {', '.join(HAND_EYE_METHODS)} or all, got {args.method!r}")
+        choose = str(args.choose).lower()
+        if choose != "spread" and choose not in HAND_EYE_METHODS:
+            raise InvalidInput(f"--choose: expected spread or one of {', '.join(HAND_EYE_METHODS)}, got {args.choose!r}")
+        if choose != "spread" and method not in ("all", choose):
+            raise InvalidInput(f"--choose {choose}: that method is not run with --method {method} (use --method all)")
         intrinsics = load_intrinsics(args.intrinsics) if args.intrinsics is not None else None
         views = self.collect(args)
         assert views.flange2base is not None
+        if intrinsics is None:
+            intrinsics = views.intrinsics
         result = calibrate_eye_in_hand(views.images, views.names, views.flange2base, board, intrinsics, method)
-        save_hand_eye(args.output, result.chosen, result.results if len(result.results) > 1 else None)
-        source = "estimated from the same images" if result.intrinsics_estimated else f"from {args.intrinsics}"
+        chosen = result.results[choose] if choose != "spread" else result.chosen
+        save_hand_eye(args.output, chosen, result.results if len(result.results) > 1 else None)
+        if result.intrinsics_estimated:
+            source = "estimated from the same images"
+        else:
+            source = f"from {args.intrinsics}" if args.intrinsics is not None else "reported by the camera"
+        if views.source:
+            print(views.source, file=self.out)
         print(f"hand-eye calibrated from {len(result.used)} of {len(views.images)} views (intrinsics {source}"
               + (f", RMS {result.intrinsics.rms_px:.3f} px" if result.intrinsics.rms_px is not None else "") + ")", file=self.out)
+        truth = views.camera2flange_true
         print("  method       translation_m (x, y, z)              rotvec_rad (x, y, z)           "
-              "board spread: mm RMS/max, deg RMS/max", file=self.out)
+              "board spread: mm RMS/max, deg RMS/max" + ("   error vs true mount" if truth is not None else ""), file=self.out)
         for name, entry in result.results.items():
             rotvec, translation = rotvec_translation_from_matrix(entry.camera2flange)
             spread = entry.spread
-            marker = "*" if entry is result.chosen else " "
-            print(f" {marker}{name:11s} ({translation[0]: .5f}, {translation[1]: .5f}, {translation[2]: .5f})   "
-                  f"({rotvec[0]: .4f}, {rotvec[1]: .4f}, {rotvec[2]: .4f})   "
-                  f"{spread.translation_rms_mm:.3f}/{spread.translation_max_mm:.3f}  "
-                  f"{spread.rotation_rms_deg:.4f}/{spread.rotation_max_deg:.4f}", file=self.out)
+            marker = "*" if entry is chosen else " "
+            line = (f" {marker}{name:11s} ({translation[0]: .5f}, {translation[1]: .5f}, {translation[2]: .5f})   "
+                    f"({rotvec[0]: .4f}, {rotvec[1]: .4f}, {rotvec[2]: .4f})   "
+                    f"{spread.translation_rms_mm:.3f}/{spread.translation_max_mm:.3f}  "
+                    f"{spread.rotation_rms_deg:.4f}/{spread.rotation_max_deg:.4f}")
+            if truth is not None:
+                error_m, error_deg = pose_error(entry.camera2flange, truth)
+                line += f"   {error_m * 1000:.3f} mm  {error_deg:.4f} deg"
+            print(line, file=self.out)
         for reason in result.reasons:
             print(f"  skipped {reason}", file=self.out)
-        print(f"  written {args.output} (method {result.chosen.method})", file=self.out)
+        why = "" if len(result.results) == 1 else (": the smallest board spread" if choose == "spread" else ", by --choose")
+        print(f"  written {args.output} (method {chosen.method}{why})", file=self.out)
         return EXIT_OK

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
+from typing import TextIO
 
 import cv2
-from typing import TextIO
 
 from perception.errors import (
     BoardNotFound, CalibrationError, DetectorUnavailable, FileFormatError, InvalidInput, ModelFileError, PerceptionError,
@@ -18,6 +20,25 @@ EXIT_FAILED = 1  #: the operation ran and failed (tag not found, calibration not
 EXIT_INVALID = 2  #: invalid input (missing/unreadable file, bad YAML, wrong board size, bad option)
 
 INVALID_INPUT_ERRORS = (FileFormatError, InvalidInput, ModelFileError, DetectorUnavailable, BoardNotFound)
+
+
+def check_output_path(path: Path | None, option: str) -> None:
+    """Refuse, before any work, an output file that cannot be written: its folder is missing
+    or not writable, or it names a folder.
+
+    Raises:
+        InvalidInput: naming the option and the path.
+    """
+    if path is None:
+        return
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise InvalidInput(f"{option} {path}: is a folder, expected a file name")
+    if not folder.is_dir():
+        raise InvalidInput(f"{option} {path}: cannot write there: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise InvalidInput(f"{option} {path}: cannot write there: permission denied")
 
 
 class PerceptionCommand:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from perception.cli.common import EXIT_OK, PerceptionCommand
+from perception.cli.common import EXIT_OK, PerceptionCommand, check_output_path
 from perception.contact.model_io import save_contact_model
 from perception.contact.training import load_contact_csv, train_contact_classifier
 from perception.errors import InvalidInput
@@ -33,9 +33,16 @@ class TrainContactCommand(PerceptionCommand):
         self.configure_source(parser)
         parser.add_argument("-o", "--output", type=Path, required=True, help="model file to write (.skops)")
         parser.add_argument("--sigma", type=float, default=1.0, help="RBF width (gamma = 1/(2 sigma^2)), default 1")
-        parser.add_argument("--C", type=float, default=1.0, help="SVM penalty, default 1")
+        parser.add_argument("--C", type=float, default=None, help=self.penalty_help)
         parser.add_argument("--folds", type=int, default=5, help="cross-validation folds, default 5")
-        parser.add_argument("--seed", type=int, default=0, help="seed of the fold split, default 0")
+        parser.add_argument("--seed", type=int, default=0, help="seed of the fold split (and of a simulated data source), default 0")
+
+    #: help of ``--C``; a subclass whose data source wants another default says so here
+    penalty_help = "SVM penalty, default 1"
+
+    def default_penalty(self, args: argparse.Namespace) -> float:
+        """``C`` when ``--C`` is not given (1; a subclass may choose per data source)."""
+        return 1.0
 
     def configure_source(self, parser: argparse.ArgumentParser) -> None:
         """Options naming the training data (a subclass may add e.g. ``--sim``)."""
@@ -48,12 +55,15 @@ class TrainContactCommand(PerceptionCommand):
         return load_contact_csv(args.csv)
 
     def execute(self, args: argparse.Namespace) -> int:
-        if not args.sigma > 0 or not args.C > 0 or args.folds < 2:
-            raise InvalidInput(f"--sigma and --C must be positive and --folds at least 2 (got {args.sigma}, {args.C}, {args.folds})")
+        penalty = args.C if args.C is not None else self.default_penalty(args)
+        if not args.sigma > 0 or not penalty > 0 or args.folds < 2:
+            raise InvalidInput(f"--sigma and --C must be positive and --folds at least 2 (got {args.sigma}, {penalty}, {args.folds})")
         if args.output.suffix != ".skops":
             raise InvalidInput(f"-o {args.output}: the model file must end in .skops")
+        check_output_path(args.output, "-o")
         wrenches, labels = self.collect(args)
-        report = train_contact_classifier(wrenches, labels, args.sigma, args.C, args.folds, args.seed)
+        report = train_contact_classifier(wrenches, labels, args.sigma, penalty, args.folds, args.seed)
+        print(f"RBF SVM: sigma {args.sigma:g}, C {penalty:g}", file=self.out)
         save_contact_model(args.output, report.model)
         print(report.summary(), file=self.out)
         print(f"written {args.output}", file=self.out)

@@ -1,21 +1,26 @@
 """Eye-in-hand calibration data from the simulated cell: move the arm to N poses around the
 chessboard fixed in the cell, capture one image at each, read the flange pose.
 
-The poses look at the board centre from 0.22-0.32 m with the viewing direction tilted 10-35
-deg from the board normal (random azimuth) and the camera rolled up to +-45 deg (rotation
-about varied axes is what Tsai's method needs). They are planned with the nominal (CAD)
-camera mount, then the true, possibly randomized mount is what the images see - as with a
-real robot.
+The poses look at the board centre from 0.22-0.32 m with the viewing direction tilted 15-40
+deg from the board normal and the camera rolled up to +-60 deg, Latin-hypercube sampled
+(rotation about varied axes is what Tsai's method needs). Over seeds 0-15 this gave Tsai
+0.022 deg median / 0.038 deg worst against the true mount; the first version (independent
+draws, tilt 10-35 deg, roll +-45 deg) reached 0.14 deg on seed 8. They are planned with the
+nominal (CAD) camera mount, then the true, possibly randomized mount is what the images
+see - as with a real robot.
 
-Moves are planned, not just commanded: the IK solution nearest the current joints (seeded
-from the current, the previous and the start joints, wrist turns wrapped by 2 pi) is taken,
-and the straight joint-space path to it is sampled and refused when any joint would turn by
-more than ``max_joint_step_rad`` or a point of the arm, camera or plug would come within
-``clearance_m`` of the car's face plane (the nominal port frame's z = 0 plane: the panel
-and the housing face lie behind it). A refused view is skipped and the next candidate tried.
-Without this a wrist flip swept the plug into the car panel (seed 4: a 150 N protective
-stop). Should a move still end in a protective stop, the arm is reset, returned to the last
-view and that candidate skipped.
+Views are planned, not just commanded. The arm first goes to a hub view (square-on, 0.3 m);
+for each candidate the IK solution nearest the current joints (seeded from the current, the
+previous and the hub joints, turns wrapped by 2 pi) is taken, and the candidate is skipped
+when a joint would turn more than ``max_joint_step_rad``, a point of the arm, camera or plug
+on the straight joint path would come within ``clearance_m`` of the car's face plane (the
+nominal port frame's z = 0 plane: the panel and the housing face lie behind it), the board
+would not lie inside the image, or an arm link (spheres of ``link_radius_m`` along the
+links) would come between the camera and the board. Without these checks a wrist flip swept
+the plug into the car panel (seed 4: a 150 N protective stop) and, from a low view, the
+upper arm hid a corner of the board, whose corners then came out 4 px RMS off and the
+calibration 13 deg off. Should a move still end in a protective stop, the arm is reset,
+returned to the last view and that candidate skipped.
 """
 
 from __future__ import annotations
@@ -35,8 +40,27 @@ from hardware.transforms import invert, pose_from_pos_rpy
 
 FloatArray = NDArray[np.float64]
 
-#: arm links whose origins (and the segments between them) are checked against the car
-ARM_CHAIN = ("forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link")
+#: the UR5's links as a polyline of (link, point in the link frame, m): the upper-arm tube runs
+#: along its frame's z to (0, 0, 0.425), 0.12 m beside the elbow joint's origin
+ARM_POLYLINE = (("shoulder_link", (0.0, 0.0, 0.0)), ("upper_arm_link", (0.0, 0.0, 0.0)),
+                ("upper_arm_link", (0.0, 0.0, 0.425)), ("forearm_link", (0.0, 0.0, 0.0)),
+                ("wrist_1_link", (0.0, 0.0, 0.0)), ("wrist_2_link", (0.0, 0.0, 0.0)),
+                ("wrist_3_link", (0.0, 0.0, 0.0)), ("tool0", (0.0, 0.0, 0.0)))
+
+
+def arm_polyline(kin: Ur5Kinematics, q_rad: FloatArray) -> FloatArray:
+    """The vertices (N, 3) of :data:`ARM_POLYLINE` in ``base`` for joints ``q_rad`` (6,), m."""
+    poses = [kin.link2base(q_rad, name) for name, _ in ARM_POLYLINE]
+    return np.array([pose[:3, :3] @ point + pose[:3, 3] for pose, (_, point) in zip(poses, ARM_POLYLINE)])
+
+
+def _densify(vertices: FloatArray, step_m: float = 0.03) -> FloatArray:
+    """Points (M, 3) every ``step_m`` or closer along a polyline (N, 3)."""
+    out = [vertices[:1]]
+    for a, b in zip(vertices[:-1], vertices[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step_m)))
+        out.append(a + np.outer(np.arange(1, n + 1) / n, b - a))
+    return np.concatenate(out)
 
 
 @dataclass(frozen=True)
@@ -44,14 +68,17 @@ class ViewSettings:
     """How calibration views are drawn and moved to (metres, degrees, radians)."""
 
     distance_m: tuple[float, float] = (0.22, 0.32)
-    tilt_deg: tuple[float, float] = (10.0, 35.0)
-    roll_deg: float = 45.0
+    tilt_deg: tuple[float, float] = (15.0, 40.0)
+    roll_deg: float = 60.0
     clearance_m: float = 0.05
-    max_joint_step_rad: float = 2.0
+    max_joint_step_rad: float = float(np.pi)
     path_samples: int = 24
     joint_speed_radps: float = 1.0
     joint_accel_radps2: float = 2.0
     settle_s: float = 0.3
+    stratified: bool = True
+    link_radius_m: float = 0.09
+    image_margin_px: float = 10.0
 
 
 @dataclass
@@ -96,10 +123,13 @@ def _look_at(eye: FloatArray, target: FloatArray, roll_rad: float) -> FloatArray
 
 
 def camera_poses(board2base: FloatArray, board_size_m: tuple[float, float], count: int, seed: int,
-                 settings: ViewSettings = ViewSettings()) -> list[FloatArray]:
+                 settings: ViewSettings = ViewSettings(), block: int = 20) -> list[FloatArray]:
     """``count`` camera2base poses (4, 4) viewing the board centre, seeded.
 
-    ``board_size_m``: extent of the inner-corner grid (x, y), metres."""
+    ``board_size_m``: extent of the inner-corner grid (x, y), metres. Distance, tilt, azimuth
+    and roll are Latin-hypercube samples in blocks of ``block`` poses (each quarter of the
+    azimuth circle and of the roll range is used in every block), so no seed draws a set whose
+    rotations cluster about one axis."""
     rng = np.random.default_rng(seed)
     centre = board2base[:3, :3] @ np.array([board_size_m[0] / 2, board_size_m[1] / 2, 0.0]) + board2base[:3, 3]
     outward = -board2base[:3, 2]  # the board's z points into it
@@ -107,26 +137,78 @@ def camera_poses(board2base: FloatArray, board_size_m: tuple[float, float], coun
     u = np.cross(outward, helper)
     u /= np.linalg.norm(u)
     v = np.cross(outward, u)
-    poses = []
-    for _ in range(count):
-        distance = rng.uniform(*settings.distance_m)
-        tilt = np.radians(rng.uniform(*settings.tilt_deg))
-        azimuth = rng.uniform(0.0, 2 * np.pi)
-        direction = np.cos(tilt) * outward + np.sin(tilt) * (np.cos(azimuth) * u + np.sin(azimuth) * v)
-        roll = np.radians(rng.uniform(-settings.roll_deg, settings.roll_deg))
-        poses.append(_look_at(centre + distance * direction, centre, roll))
+    poses: list[FloatArray] = []
+    while len(poses) < count:
+        n = min(block, count - len(poses)) if settings.stratified else 1
+        strata = (np.array([rng.permutation(n) for _ in range(4)]) + rng.uniform(size=(4, n))) / n if settings.stratified \
+            else rng.uniform(size=(4, 1))
+        for d, t, a, r in strata.T:
+            distance = settings.distance_m[0] + d * (settings.distance_m[1] - settings.distance_m[0])
+            tilt = np.radians(settings.tilt_deg[0] + t * (settings.tilt_deg[1] - settings.tilt_deg[0]))
+            azimuth = 2 * np.pi * a
+            roll = np.radians(settings.roll_deg * (2 * r - 1))
+            direction = np.cos(tilt) * outward + np.sin(tilt) * (np.cos(azimuth) * u + np.sin(azimuth) * v)
+            poses.append(_look_at(centre + distance * direction, centre, roll))
     return poses
 
 
 def body_points(kin: Ur5Kinematics, q_rad: FloatArray, camera2flange: FloatArray) -> FloatArray:
-    """Points (N, 3) in ``base`` (m) along the forearm, wrist, camera and plug for joints ``q_rad``."""
-    chain = [kin.link2base(q_rad, name)[:3, 3] for name in ARM_CHAIN]
+    """Points (N, 3) in ``base`` (m) along the arm from the elbow on, the camera and the plug."""
+    arm = _densify(arm_polyline(kin, q_rad)[3:], 0.05)
     flange = kin.flange2base(q_rad)
     tcp = flange @ kin.tcp2flange
-    chain += [flange[:3, 3], tcp[:3, 3]]
-    points = [a + t * (b - a) for a, b in zip(chain[:-1], chain[1:]) for t in (0.0, 0.5)]
-    points += [tcp[:3, 3], (flange @ camera2flange)[:3, 3]]
-    return np.array(points)
+    plug = np.linspace(flange[:3, 3], tcp[:3, 3], 5)
+    return np.concatenate([arm, plug, (flange @ camera2flange)[None, :3, 3]])
+
+
+def _unit(v: FloatArray) -> FloatArray:
+    return v / np.linalg.norm(v)
+
+
+def _angle_to_cone(d: FloatArray, edges: FloatArray) -> float:
+    """Angle (rad) from unit direction ``d`` (3,) to the convex cone spanned by the unit
+    directions ``edges`` (N, 3), listed around it; 0 inside."""
+    normals = np.cross(edges, np.roll(edges, -1, axis=0))
+    inward = np.sign(np.dot(normals[0], edges[2]))  # orientation of the listing
+    if np.all(inward * (normals @ d) >= 0):
+        return 0.0
+    best = np.pi
+    for a, b, n in zip(edges, np.roll(edges, -1, axis=0), normals):
+        n = _unit(n)
+        p = d - np.dot(d, n) * n  # projection on the plane of the arc a-b
+        if np.linalg.norm(p) > 1e-12:
+            p = _unit(p)
+            if np.dot(np.cross(a, p), n) >= 0 and np.dot(np.cross(p, b), n) >= 0:  # within the arc
+                best = min(best, float(np.arcsin(min(1.0, abs(np.dot(d, n))))))
+                continue
+        best = min(best, float(np.arccos(np.clip(np.dot(d, a), -1, 1))), float(np.arccos(np.clip(np.dot(d, b), -1, 1))))
+    return best
+
+
+def board_hidden(kin: Ur5Kinematics, q_rad: FloatArray, camera2flange: FloatArray, board_outline_base: FloatArray,
+                 link_radius_m: float) -> bool:
+    """True when an arm link, taken as spheres of ``link_radius_m`` every 3 cm along
+    :data:`ARM_POLYLINE`, would come between the camera and the board (``board_outline_base``:
+    (4, 3) corners of the printed board in ``base``, m)."""
+    base2camera = invert(kin.flange2base(q_rad) @ camera2flange)
+
+    def to_camera(points: FloatArray) -> FloatArray:
+        return points @ base2camera[:3, :3].T + base2camera[:3, 3]
+
+    outline = to_camera(board_outline_base)
+    if np.any(outline[:, 2] <= 0):
+        return True
+    edges = outline / np.linalg.norm(outline, axis=1, keepdims=True)
+    board_distance = float(np.linalg.norm(outline, axis=1).min())
+    for centre in to_camera(_densify(arm_polyline(kin, q_rad)[:-1], 0.03)):  # the wrist end: the camera's own mount
+        distance = float(np.linalg.norm(centre))
+        if distance <= link_radius_m:
+            return True
+        if distance - link_radius_m >= board_distance:
+            continue
+        if _angle_to_cone(centre / distance, edges) < np.arcsin(link_radius_m / distance):
+            return True
+    return False
 
 
 def path_is_clear(kin: Ur5Kinematics, q0: FloatArray, q1: FloatArray, camera2flange: FloatArray,
@@ -152,10 +234,36 @@ def _nearest_equivalent(q: FloatArray, q_ref: FloatArray, kin: Ur5Kinematics) ->
     return out
 
 
-def plan_view(kin: Ur5Kinematics, q_now: FloatArray, tcp2base: FloatArray, seeds: list[FloatArray],
-              camera2flange: FloatArray, face2base: FloatArray, settings: ViewSettings) -> tuple[FloatArray | None, str]:
-    """Joints (6,) for ``tcp2base`` reachable from ``q_now`` by a safe straight joint path, or
+def board_in_image(kin: Ur5Kinematics, q_rad: FloatArray, cell: _Cell, margin_px: float) -> bool:
+    """True when the printed board projects ``margin_px`` inside the image (nominal mount)."""
+    base2camera = invert(kin.flange2base(q_rad) @ cell.camera2flange)
+    points = cell.board_outline_base @ base2camera[:3, :3].T + base2camera[:3, 3]
+    if np.any(points[:, 2] <= 0):
+        return False
+    k = cell.camera_matrix_px
+    uv = points[:, :2] / points[:, 2:] * k[[0, 1], [0, 1]] + k[:2, 2]
+    width, height = cell.image_size_px
+    return bool(np.all(uv >= margin_px) and np.all(uv <= np.array([width - 1, height - 1]) - margin_px))
+
+
+@dataclass(frozen=True)
+class _Cell:
+    """What the planner knows of the cell (nominal, from the configuration)."""
+
+    kin: Ur5Kinematics
+    camera2flange: FloatArray
+    face2base: FloatArray
+    board_outline_base: FloatArray
+    camera_matrix_px: FloatArray
+    image_size_px: tuple[int, int]
+
+
+def plan_view(cell: _Cell, q_now: FloatArray, tcp2base: FloatArray, seeds: list[FloatArray],
+              settings: ViewSettings, max_step_rad: float | None = None) -> tuple[FloatArray | None, str]:
+    """Joints (6,) for ``tcp2base`` reachable from ``q_now`` by a safe straight joint path
+    (no joint turning more than ``max_step_rad``, None: any) with the board in clear view, or
     ``(None, reason)``."""
+    kin = cell.kin
     solutions = []
     for seed in seeds:
         try:
@@ -166,10 +274,14 @@ def plan_view(kin: Ur5Kinematics, q_now: FloatArray, tcp2base: FloatArray, seeds
         return None, "unreachable (no IK solution)"
     q = min(solutions, key=lambda s: float(np.max(np.abs(s - q_now))))
     step = float(np.max(np.abs(q - q_now)))
-    if step > settings.max_joint_step_rad:
-        return None, f"a joint would turn {step:.2f} rad > {settings.max_joint_step_rad:g} rad"
-    if not path_is_clear(kin, q_now, q, camera2flange, face2base, settings.clearance_m, settings.path_samples):
+    if max_step_rad is not None and step > max_step_rad:
+        return None, f"a joint would turn {step:.2f} rad > {max_step_rad:.2f} rad"
+    if not path_is_clear(kin, q_now, q, cell.camera2flange, cell.face2base, settings.clearance_m, settings.path_samples):
         return None, f"the path comes within {settings.clearance_m * 1000:.0f} mm of the car"
+    if not board_in_image(kin, q, cell, settings.image_margin_px):
+        return None, f"the board would not be {settings.image_margin_px:g} px inside the image"
+    if board_hidden(kin, q, cell.camera2flange, cell.board_outline_base, settings.link_radius_m):
+        return None, "the arm would hide the board"
     return q, ""
 
 
@@ -193,14 +305,23 @@ def collect_sim_views(count: int = 20, seed: int = 0, config: CellConfig | None 
     images, names, flanges, skipped = [], [], [], []
     with ChargingCell(cfg, seed=seed, limits=limits) as cell:
         robot, kin = cell.robot, cell.kinematics
-        q_start = robot.state().q_rad.copy()
-        q_last = q_start
+        to_tcp = invert(camera2flange_nominal) @ robot.tcp2flange  # camera2base @ to_tcp = tcp2base
+        intrinsics = cell.intrinsics
+        planner = _Cell(kin, camera2flange_nominal, face2base, board_outline(board2base, board.inner_corners, board.square_m),
+                        np.asarray(intrinsics.camera_matrix, float), (intrinsics.width_px, intrinsics.height_px))
+        # first a transit to the hub view (square-on, 0.3 m): the only long move
+        q_hub, reason = plan_view(planner, robot.state().q_rad.copy(), hub_pose(board2base, size) @ to_tcp,
+                                  [robot.state().q_rad.copy()], settings)
+        if q_hub is None:
+            raise HardwareError(f"the hub calibration view (0.3 m in front of the board) cannot be reached: {reason}")
+        _move(cell, q_hub, settings, "the transit to the hub calibration view")
+        q_last = q_hub
         for index, camera2base in enumerate(camera_poses(board2base, size, max_tries, seed, settings)):
             if len(images) == count:
                 break
-            tcp2base = camera2base @ invert(camera2flange_nominal) @ robot.tcp2flange
             q_now = robot.state().q_rad.copy()
-            q, reason = plan_view(kin, q_now, tcp2base, [q_now, q_last, q_start], camera2flange_nominal, face2base, settings)
+            q, reason = plan_view(planner, q_now, camera2base @ to_tcp, [q_now, q_last, q_hub], settings,
+                                  settings.max_joint_step_rad)
             if q is None:
                 skipped.append(f"candidate {index}: {reason}")
                 continue
@@ -222,13 +343,32 @@ def collect_sim_views(count: int = 20, seed: int = 0, config: CellConfig | None 
             flanges.append(state.tcp2base @ invert(robot.tcp2flange))
             q_last = state.q_rad.copy()
         camera2flange_true = cell.truth().camera2flange
-        intrinsics = cell.intrinsics
     if len(images) < count:
         raise HardwareError(f"only {len(images)} of {count} calibration views could be reached safely in "
                             f"{max_tries} candidates (last skipped: {skipped[-1] if skipped else 'none'})")
     return SimViews(images, names, flanges, np.asarray(intrinsics.camera_matrix, float),
                     np.asarray(intrinsics.dist_coeffs, float), (intrinsics.width_px, intrinsics.height_px),
                     camera2flange_true, (cols, rows), board.square_m * 1000, skipped)
+
+
+def board_outline(board2base: FloatArray, inner_corners: tuple[int, int], square_m: float) -> FloatArray:
+    """Corners (4, 3) in ``base`` of the printed board (one square beyond the inner corners), m."""
+    cols, rows = inner_corners
+    local = np.array([[-1, -1], [cols, -1], [cols, rows], [-1, rows]], float) * square_m
+    return local @ board2base[:3, :2].T + board2base[:3, 3]
+
+
+def hub_pose(board2base: FloatArray, board_size_m: tuple[float, float], distance_m: float = 0.3) -> FloatArray:
+    """camera2base (4, 4) on the board's normal through its centre, ``distance_m`` out, unrolled."""
+    centre = board2base[:3, :3] @ np.array([board_size_m[0] / 2, board_size_m[1] / 2, 0.0]) + board2base[:3, 3]
+    return _look_at(centre - distance_m * board2base[:3, 2], centre, 0.0)
+
+
+def _move(cell: ChargingCell, q: FloatArray, settings: ViewSettings, what: str) -> None:
+    cell.robot.move_joints(q, settings.joint_speed_radps, settings.joint_accel_radps2)
+    status = cell.run_until_settled(timeout_s=30.0)
+    if status is not MotionStatus.DONE:
+        raise HardwareError(f"{what} ended {status.value} ({cell.robot.engine.stop_reason})")
 
 
 def _recover(cell: ChargingCell, q_back: FloatArray, settings: ViewSettings) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -140,3 +141,30 @@ def test_robot_pose_file_errors(tmp_path: Path, name: str, text: str, message: s
     path.write_text(text)
     with pytest.raises(FileFormatError, match=message):
         load_robot_poses(path)
+
+
+def _bend(image: np.ndarray, strength: float) -> np.ndarray:
+    """The image with strong barrel distortion about its centre: a board is still found in it,
+    but its corners fit no pinhole view (as when part of a board is hidden or glared)."""
+    height, width = image.shape[:2]
+    v, u = np.mgrid[0:height, 0:width].astype(np.float32)
+    x, y = (u - width / 2) / width, (v - height / 2) / width
+    scale = 1 + strength * (x * x + y * y)
+    return cv2.remap(image, (x * scale * width + width / 2).astype(np.float32),
+                     (y * scale * width + height / 2).astype(np.float32), cv2.INTER_LINEAR)
+
+
+@pytest.mark.parametrize("estimate", [False, True])
+def test_a_view_with_disturbed_corners_is_left_out(estimate: bool) -> None:
+    scene = synthetic_hand_eye_scene(BOARD, CAMERA, poses=12, seed=7)
+    images = [render_board_view(BOARD, invert_transform(f @ scene.camera2flange) @ scene.board2base, CAMERA, seed=i)
+              for i, f in enumerate(scene.flange2base_true)]
+    images[2] = _bend(images[2], 0.6)  # corners 2.7 px RMS off any pinhole view
+    names = [f"view{i:02d}.png" for i in range(len(images))]
+    result = calibrate_eye_in_hand(images, names, scene.flange2base, BOARD, None if estimate else CAMERA, "all")
+    assert "view02.png" in result.rejected and "view02.png" not in result.used
+    assert any(reason.startswith("view02.png: board reprojection RMS") for reason in result.reasons)
+    assert len(result.used) == 11
+    for name in ("tsai", "park"):
+        translation_m, rotation_deg = pose_error(result.results[name].camera2flange, scene.camera2flange)
+        assert translation_m < 0.5e-3 and rotation_deg < 0.1, name
