@@ -37,3 +37,25 @@ def test_plugin_skill_is_listed_validated_and_run(plugin_site: Path):
 def test_without_the_plugin_the_mission_names_the_missing_skill():
     proc = chargehand("validate", str(PLUGIN / "spiral_demo.yaml"))
     assert proc.returncode == 2 and "unknown skill 'spiral_search'" in proc.stderr
+
+
+def _broken_site(tmp_path: Path) -> Path:
+    """An installed distribution whose skill entry point cannot be imported."""
+    info = tmp_path / "broken_skills-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-skills\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[chargehand.skills]\nbroken_push = broken_skills_missing.mod:Push\n")
+    return tmp_path
+
+
+def test_a_skill_that_fails_to_import_is_reported_with_the_reason(tmp_path: Path):
+    env = {"PYTHONPATH": str(_broken_site(tmp_path))}
+    listed = chargehand("skills", env=env)
+    assert listed.returncode == 0
+    assert "broken_push: FAILED TO LOAD: ModuleNotFoundError: No module named 'broken_skills_missing'" in listed.stdout
+    mission = tmp_path / "m.yaml"
+    mission.write_text("name: m\nversion: 1\nrobot: {backend: mock}\nroot:\n  outcomes: [succeeded, failed]\n"
+                       "  states:\n    a: {skill: broken_push}\n")
+    proc = chargehand("validate", str(mission), env=env)
+    assert proc.returncode == 2
+    assert "skill 'broken_push' is installed but failed to load: ModuleNotFoundError" in proc.stderr
