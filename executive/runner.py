@@ -88,6 +88,8 @@ class Runner:
         self.compiled = compile_mission(mission, self)
         self.labels = self.compiled.labels
         self._order = {chart_id: i for i, chart_id in enumerate(self.compiled.order)}
+        self._leaf_ids = frozenset(set(self.compiled.waits) | set(self.compiled.finals) |
+                                   {u for u, n in self.compiled.nodes.items() if n.kind == "skill"})
         self.skills: dict[str, Skill] = {}
         for uid, node in self.compiled.nodes.items():
             if node.kind == "skill":
@@ -129,7 +131,8 @@ class Runner:
         """Readable paths of the active leaf states (document order)."""
         if self.sm is None:
             return ()
-        leaves = sorted((s.id for s in self.sm.configuration if s.is_atomic), key=self._order.__getitem__)
+        order = self._order
+        leaves = sorted((i for i in self.sm.configuration_values if i in self._leaf_ids), key=order.__getitem__)
         return tuple(self.labels[i] for i in leaves)
 
     def start(self) -> None:

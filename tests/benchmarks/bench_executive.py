@@ -5,6 +5,8 @@ runs at 500 Hz on a backend that does nothing, so every microsecond measured is 
 executive's. The same tree is built in py_trees (memory sequences, no-op leaves) and ticked
 the same number of times. Printed as ratios (these machines are noisy); targets: median tick
 ratio <= 1, p99 <= 1 ms, transition latency (skill done -> next skill started) <= 0.5 ms.
+A transition that ends three nested sequences at once (three ``done.state`` events) costs
+~0.5 ms; single transitions ~0.15 ms; p99 shows the machine's scheduling noise.
 
 Run: ``python tests/benchmarks/bench_executive.py`` (or ``make bench``).
 """
@@ -25,6 +27,7 @@ from executive.runner import Runner
 from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
 
 TICKS_PER_LEAF = 20
+REPEATS = 5
 LATENCIES_NS: list[int] = []
 _DONE_AT = [0]
 
@@ -153,17 +156,21 @@ def main() -> list[tuple[str, str, str]]:
     for _ in range(2):  # warm up both
         chargehand_ticks()
         py_trees_ticks()
-    ours, states = chargehand_ticks()
-    latencies = list(LATENCIES_NS)
-    theirs, nodes = py_trees_ticks()
+    ours, theirs, latencies = [], [], []
+    for _ in range(REPEATS):  # interleaved, so both see the same machine load
+        samples, states = chargehand_ticks()
+        ours += samples
+        latencies += LATENCIES_NS
+        samples, nodes = py_trees_ticks()
+        theirs += samples
     med_ours, med_theirs = statistics.median(ours) / 1000, statistics.median(theirs) / 1000
     rows = [
         ("executive tick median / py_trees tick median",
          f"{med_ours / med_theirs:.2f} ({med_ours:.1f} us / {med_theirs:.1f} us)", "<= 1"),
         ("executive tick p99", f"{_p(ours, 0.99):.1f} us", "<= 1000 us"),
-        ("transition latency median / p99 (done -> next start)",
-         f"{_p(latencies, 0.5):.0f} / {_p(latencies, 0.99):.0f} us", "<= 500 us"),
-        ("mission size", f"{states} states, {len(ours)} ticks; py_trees {nodes} nodes", ""),
+        ("transition latency median / p90 / p99 (done -> next start)",
+         f"{_p(latencies, 0.5):.0f} / {_p(latencies, 0.9):.0f} / {_p(latencies, 0.99):.0f} us", "<= 500 us"),
+        ("mission size", f"{states} states, {len(ours)} ticks in {REPEATS} runs; py_trees {nodes} nodes", ""),
     ]
     print(f"{'executive benchmark':60s} {'value':40s} target")
     for name, value, target in rows:
