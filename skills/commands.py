@@ -83,6 +83,11 @@ class CalibrateSimCommand(CalibrateCommand):
                                    f"{cell.inner_corners[0]}x{cell.inner_corners[1]} inner corners of {cell.square_mm:g} mm "
                                    "(leave both out with --sim)")
 
+    def hand_eye_comment(self, args: argparse.Namespace, views: CollectedViews) -> str:
+        if not getattr(args, "sim", False):
+            return super().hand_eye_comment(args, views)
+        return f"{views.source.split(' in ')[0]}\nregenerate with: {sim_command_line(args)}"
+
     def collect(self, args: argparse.Namespace) -> CollectedViews:
         if not getattr(args, "sim", False):
             if getattr(args, "estimate_intrinsics", False):
@@ -102,6 +107,19 @@ class CalibrateSimCommand(CalibrateCommand):
                   f"{skipped}")
         return CollectedViews(views.images, views.flange2base, views.names,
                               None if args.estimate_intrinsics else camera, views.camera2flange_true, source)
+
+
+def sim_command_line(args: argparse.Namespace) -> str:
+    """The ``chargehand calibrate hand-eye --sim`` command that reproduces this run."""
+    words = ["chargehand calibrate hand-eye --sim", f"--poses {args.pose_count}", f"--seed {args.seed}",
+             f"--method {args.method}"]
+    if str(args.method).lower() == "all":
+        words.append(f"--choose {args.choose}")
+    if args.estimate_intrinsics:
+        words.append("--estimate-intrinsics")
+    if args.intrinsics is not None:
+        words.append(f"--intrinsics {args.intrinsics}")
+    return " ".join([*words, f"-o {args.output}"])
 
 
 def _pose_count(value: Path | None) -> int:

@@ -88,15 +88,17 @@ def _pose_entry(pose: FloatArray) -> dict[str, Any]:
     return {"camera2flange": to_plain(pose), "translation_m": to_plain(translation), "rotvec_rad": to_plain(rotvec)}
 
 
-def save_hand_eye(path: str | Path, chosen: HandEyeResult, all_results: dict[str, HandEyeResult] | None = None) -> None:
-    """Write a hand-eye file with the chosen result (and every method's when given)."""
+def save_hand_eye(path: str | Path, chosen: HandEyeResult, all_results: dict[str, HandEyeResult] | None = None,
+                  comment: str = "") -> None:
+    """Write a hand-eye file with the chosen result (and every method's when given);
+    ``comment`` (e.g. how the file was made) is added to the header comment."""
     data: dict[str, Any] = {"kind": "hand_eye", **_pose_entry(chosen.camera2flange), "method": chosen.method,
                             "board_spread": _spread_entry(chosen)}
     if all_results:
         data["methods"] = {name: {**_pose_entry(result.camera2flange), "board_spread": _spread_entry(result)}
                            for name, result in all_results.items()}
     dump_yaml(path, data, "chargehand eye-in-hand calibration: camera2flange takes camera-frame points (OpenCV\n"
-                          "optical frame) to flange (tool0) coordinates; metres, radians")
+                          "optical frame) to flange (tool0) coordinates; metres, radians" + (f"\n{comment}" if comment else ""))
 
 
 def _spread_entry(result: HandEyeResult) -> dict[str, float]:

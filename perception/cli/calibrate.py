@@ -111,6 +111,10 @@ class CalibrateCommand(PerceptionCommand):
             raise InvalidInput("--board and --square-mm are required (inner corners COLUMNSxROWS and the square side in mm)")
         return Chessboard.parse(args.board, args.square_mm)
 
+    def hand_eye_comment(self, args: argparse.Namespace, views: CollectedViews) -> str:
+        """Lines added to the hand-eye file's header comment: where the views came from."""
+        return views.source
+
     def collect(self, args: argparse.Namespace) -> CollectedViews:
         """Images (and, for hand-eye, ``flange2base`` per image) from ``--images`` / ``--poses``.
 
@@ -176,7 +180,8 @@ class CalibrateCommand(PerceptionCommand):
             intrinsics = views.intrinsics
         result = calibrate_eye_in_hand(views.images, views.names, views.flange2base, board, intrinsics, method)
         chosen = result.results[choose] if choose != "spread" else result.chosen
-        save_hand_eye(args.output, chosen, result.results if len(result.results) > 1 else None)
+        save_hand_eye(args.output, chosen, result.results if len(result.results) > 1 else None,
+                      self.hand_eye_comment(args, views))
         if result.intrinsics_estimated:
             source = "estimated from the same images"
         else:

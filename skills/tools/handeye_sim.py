@@ -106,7 +106,7 @@ class SimViews:
     skipped: list[str] = field(default_factory=list)
 
 
-def _look_at(eye: FloatArray, target: FloatArray, roll_rad: float) -> FloatArray:
+def look_at(eye: FloatArray, target: FloatArray, roll_rad: float) -> FloatArray:
     """camera2base with the optical z axis from ``eye`` to ``target``, rolled about it."""
     z = target - eye
     z /= np.linalg.norm(z)
@@ -148,7 +148,7 @@ def camera_poses(board2base: FloatArray, board_size_m: tuple[float, float], coun
             azimuth = 2 * np.pi * a
             roll = np.radians(settings.roll_deg * (2 * r - 1))
             direction = np.cos(tilt) * outward + np.sin(tilt) * (np.cos(azimuth) * u + np.sin(azimuth) * v)
-            poses.append(_look_at(centre + distance * direction, centre, roll))
+            poses.append(look_at(centre + distance * direction, centre, roll))
     return poses
 
 
@@ -361,7 +361,7 @@ def board_outline(board2base: FloatArray, inner_corners: tuple[int, int], square
 def hub_pose(board2base: FloatArray, board_size_m: tuple[float, float], distance_m: float = 0.3) -> FloatArray:
     """camera2base (4, 4) on the board's normal through its centre, ``distance_m`` out, unrolled."""
     centre = board2base[:3, :3] @ np.array([board_size_m[0] / 2, board_size_m[1] / 2, 0.0]) + board2base[:3, 3]
-    return _look_at(centre - distance_m * board2base[:3, 2], centre, 0.0)
+    return look_at(centre - distance_m * board2base[:3, 2], centre, 0.0)
 
 
 def _move(cell: ChargingCell, q: FloatArray, settings: ViewSettings, what: str) -> None:
