@@ -13,11 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from hardware import limits as lim
+from hardware.engine_robot import EngineRobot
 from hardware.interface import (
     CameraFrame,
     CameraIntrinsics,
     MotionStatus,
-    Robot,
     RobotState,
     SafetyLimits,
 )
@@ -45,7 +45,7 @@ class VirtualWall:
     stiffness_npm: float = 20000.0
 
 
-class MockRobot(Robot):
+class MockRobot(EngineRobot):
     """Kinematic robot for unit tests and the executive's ``--backend mock``.
 
     Args:
@@ -126,14 +126,6 @@ class MockRobot(Robot):
         self._wrench_raw = wrench
 
     # ------------------------------------------------------------------ Robot API
-    @property
-    def tcp2flange(self) -> FloatArray:
-        return self.kinematics.tcp2flange.copy()
-
-    @property
-    def limits(self) -> SafetyLimits:
-        return self._limits
-
     def state(self) -> RobotState:
         e = self.engine
         return RobotState(
@@ -146,30 +138,6 @@ class MockRobot(Robot):
             motion=e.status,
             protective_stop=e.protective_stop_latched,
         )
-
-    def move_linear(self, tcp2base: FloatArray, speed_mps: float, accel_mps2: float,
-                    stop_on_force_n: float | None = None) -> None:
-        self.engine.move_linear(tcp2base, speed_mps, accel_mps2, stop_on_force_n)
-
-    def move_joints(self, q_rad: FloatArray, speed_radps: float, accel_radps2: float) -> None:
-        self.engine.move_joints(q_rad, speed_radps, accel_radps2)
-
-    def move_velocity(self, twist_base: FloatArray, accel_mps2: float,
-                      stop_on_force_n: float | None = None) -> None:
-        self.engine.move_velocity(twist_base, accel_mps2, stop_on_force_n)
-
-    def stop(self, decel_mps2: float | None = None) -> None:
-        self.engine.stop(decel_mps2)
-
-    def zero_ft(self) -> None:
-        self._wrench_offset = self._wrench_raw.copy()
-
-    def reset_protective_stop(self) -> None:
-        self.engine.reset_protective_stop()
-
-    @property
-    def intrinsics(self) -> CameraIntrinsics:
-        return self._intrinsics
 
     def capture(self) -> CameraFrame:
         i = self._intrinsics

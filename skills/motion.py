@@ -14,8 +14,9 @@ from hardware.interface import MotionStatus
 from skills.common import Vec3, Vec6, force_norm, motion_done, stop_if_moving
 
 
-class _Motion(Skill):  # type: ignore[type-arg]
-    """Shared tick/stop of skills that send one motion command in ``start``."""
+class MotionSkill(Skill):  # type: ignore[type-arg]
+    """Base of skills that send one motion command in ``start``: done when the motion is,
+    'failed' on a protective stop or an unexpected stop; ``stop`` brakes a running motion."""
 
     outcomes = ("succeeded",)
 
@@ -32,7 +33,7 @@ class MoveJointsParams(SkillParams):
     accel_radps2: float = param(1.0, unit="rad/s^2", gt=0, le=20, doc="joint acceleration")
 
 
-class MoveJoints(_Motion):
+class MoveJoints(MotionSkill):
     """Move to a joint posture (joint-space move)."""
 
     name = "move_joints"
@@ -66,7 +67,7 @@ class MoveToPoseParams(SkillParams):
         return self
 
 
-class MoveToPose(_Motion):
+class MoveToPose(MotionSkill):
     """Straight-line TCP move to a pose given in the params or read from the blackboard."""
 
     name = "move_to_pose"
@@ -106,7 +107,7 @@ class MoveRelativeParams(SkillParams):
                                           doc="end with 'contact' when |F| exceeds this (guarded move)")
 
 
-class MoveRelative(_Motion):
+class MoveRelative(MotionSkill):
     """Straight-line move by an offset in the TCP or base frame; optionally guarded: ends
     'contact' when the force passes ``stop_on_force_n``."""
 

@@ -17,11 +17,11 @@ import numpy as np
 import pybullet as p
 
 from hardware import limits as lim
+from hardware.engine_robot import EngineRobot
 from hardware.interface import (
     CameraFrame,
     CameraIntrinsics,
     MotionStatus,
-    Robot,
     RobotState,
     SafetyLimits,
 )
@@ -31,7 +31,7 @@ from hardware.sim.tool import CompliantTool
 from hardware.transforms import FloatArray
 
 
-class SimRobot(Robot):
+class SimRobot(EngineRobot):
     """UR5 of the PyBullet cell. Construct through :class:`hardware.sim.cell.ChargingCell`.
 
     Args:
@@ -57,7 +57,7 @@ class SimRobot(Robot):
         self._q, self._qd = self._read_joints()
         self.engine = MotionEngine(kinematics, limits, self._q)
         self._q_sent = self._q.copy()
-        self._offset = np.zeros(6)
+        self._wrench_offset = np.zeros(6)
         self._wrench_raw = np.zeros(6)  # biased, noisy, un-zeroed (TCP frame)
         self.time_s = 0.0
 
@@ -94,7 +94,7 @@ class SimRobot(Robot):
             step_fn()
             if frozen:
                 continue
-            w = self.tool.wrench_tcp() - self._offset
+            w = self.tool.wrench_tcp() - self._wrench_offset
             f2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
             if f2 > f_lim2 or w[3] * w[3] + w[4] * w[4] + w[5] * w[5] > m_lim2:
                 self.engine.protective_stop(lim.wrench_violation(self._limits, w) or "F/T limit")
@@ -113,46 +113,14 @@ class SimRobot(Robot):
         self._wrench_raw = self.tool.wrench_tcp() + noise
 
     # ------------------------------------------------------------------ Robot API
-    @property
-    def tcp2flange(self) -> FloatArray:
-        return self.kinematics.tcp2flange.copy()
-
-    @property
-    def limits(self) -> SafetyLimits:
-        return self._limits
-
     def state(self) -> RobotState:
         tcp = self.kinematics.tcp2base(self._q)
         twist = self.kinematics.jacobian_tcp(self._q) @ self._qd
         e = self.engine
         return RobotState(time_s=self.time_s, q_rad=self._q.copy(), qd_radps=self._qd.copy(),
                           tcp2base=tcp, tcp_twist_base=twist,
-                          wrench_tcp=self._wrench_raw - self._offset, motion=e.status,
+                          wrench_tcp=self._wrench_raw - self._wrench_offset, motion=e.status,
                           protective_stop=e.protective_stop_latched)
-
-    def move_linear(self, tcp2base: FloatArray, speed_mps: float, accel_mps2: float,
-                    stop_on_force_n: float | None = None) -> None:
-        self.engine.move_linear(tcp2base, speed_mps, accel_mps2, stop_on_force_n)
-
-    def move_joints(self, q_rad: FloatArray, speed_radps: float, accel_radps2: float) -> None:
-        self.engine.move_joints(q_rad, speed_radps, accel_radps2)
-
-    def move_velocity(self, twist_base: FloatArray, accel_mps2: float,
-                      stop_on_force_n: float | None = None) -> None:
-        self.engine.move_velocity(twist_base, accel_mps2, stop_on_force_n)
-
-    def stop(self, decel_mps2: float | None = None) -> None:
-        self.engine.stop(decel_mps2)
-
-    def zero_ft(self) -> None:
-        self._offset = self._wrench_raw.copy()
-
-    def reset_protective_stop(self) -> None:
-        self.engine.reset_protective_stop()
-
-    @property
-    def intrinsics(self) -> CameraIntrinsics:
-        return self._intrinsics
 
     def capture(self) -> CameraFrame:
         return self._capture_fn()

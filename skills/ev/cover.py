@@ -17,6 +17,7 @@ from hardware.interface import MotionStatus
 from hardware.transforms import translation
 from skills.common import force_norm, motion_done, stop_if_moving
 from skills.ev.common import in_port, tcp_in_port
+from skills.motion import MotionSkill
 
 
 def _nominal_port() -> np.ndarray:
@@ -35,11 +36,12 @@ class ApproachParams(SkillParams):
     accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="TCP acceleration")
 
 
-class Approach(Skill[ApproachParams]):
+class Approach(MotionSkill):
     """Move to the standoff pose on the port axis, in front of the touch point of the cover."""
 
     name = "approach"
     Params = ApproachParams
+    params: ApproachParams
     reads = ("port2base",)
 
     @classmethod
@@ -50,12 +52,6 @@ class Approach(Skill[ApproachParams]):
         p = self.params
         target = in_port(ctx.blackboard["port2base"], *p.point_m, p.cover_face_z_m - p.standoff_m)
         ctx.robot.move_linear(target, p.speed_mps, p.accel_mps2)
-
-    def tick(self, ctx: SkillContext) -> Status:
-        return motion_done(ctx.robot.state(), self.name) or RUNNING
-
-    def stop(self, ctx: SkillContext) -> None:
-        stop_if_moving(ctx.robot)
 
 
 class TouchParams(SkillParams):

@@ -19,6 +19,7 @@ from perception.contact import ADVANCE, load_contact_model, wrench_features
 from skills.common import force_norm, motion_done, stop_if_moving
 from skills.ev.common import in_port, tcp_in_port
 from skills.ev.cover import _nominal_port
+from skills.motion import MotionSkill
 
 DEFAULT_MODEL = "contact_svm.skops"
 
@@ -36,11 +37,12 @@ class AlignParams(SkillParams):
     accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="TCP acceleration")
 
 
-class Align(Skill[AlignParams]):
+class Align(MotionSkill):
     """Move to the pre-insertion pose on the socket axis, computed from the port estimate."""
 
     name = "align"
     Params = AlignParams
+    params: AlignParams
     reads = ("port2base",)
 
     @classmethod
@@ -51,12 +53,6 @@ class Align(Skill[AlignParams]):
         p = self.params
         target = in_port(ctx.blackboard["port2base"], *p.offset_m, -p.pre_insert_m)
         ctx.robot.move_linear(target, p.speed_mps, p.accel_mps2)
-
-    def tick(self, ctx: SkillContext) -> Status:
-        return motion_done(ctx.robot.state(), self.name) or RUNNING
-
-    def stop(self, ctx: SkillContext) -> None:
-        stop_if_moving(ctx.robot)
 
 
 class InsertParams(SkillParams):

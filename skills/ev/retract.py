@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from executive.params import param
-from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import RUNNING, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
 from hardware.transforms import translation
 from skills.common import motion_done, stop_if_moving
