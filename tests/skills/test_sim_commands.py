@@ -148,3 +148,16 @@ def test_the_chargehand_entry_points_are_these_commands(tmp_path: Path) -> None:
     assert result.stderr.startswith("chargehand calibrate: invalid input: --poses") and result.stderr.count("\n") == 1
     result = subprocess.run([str(script), "train-contact", "--help"], capture_output=True, text=True, env=env, timeout=120)
     assert result.returncode == 0 and "--sim" in result.stdout and "--save-csv" in result.stdout
+
+
+def test_the_mission_hand_eye_file_is_what_its_header_command_writes(tmp_path: Path) -> None:
+    shipped = Path(__file__).resolve().parents[2] / "missions" / "assets" / "sim_camera2flange.yaml"
+    header = [line for line in shipped.read_text().splitlines() if line.startswith("# regenerate with: ")]
+    assert len(header) == 1
+    argv = header[0].removeprefix("# regenerate with: chargehand calibrate ").split()
+    assert argv[:2] == ["hand-eye", "--sim"] and argv[-2] == "-o"
+    code, out, err = run(CalibrateSimCommand, argv[:-1] + [str(tmp_path / "again.yaml")])
+    assert code == 0, err
+    np.testing.assert_allclose(load_hand_eye(tmp_path / "again.yaml"), load_hand_eye(shipped), atol=1e-6)
+    error_m, error_deg = pose_error(load_hand_eye(shipped), true_mount(0))
+    assert error_deg <= 0.1 and error_m <= 0.5e-3
