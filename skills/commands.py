@@ -86,7 +86,7 @@ class CalibrateSimCommand(CalibrateCommand):
     def hand_eye_comment(self, args: argparse.Namespace, views: CollectedViews) -> str:
         if not getattr(args, "sim", False):
             return super().hand_eye_comment(args, views)
-        return f"{views.source.split(' in ')[0]}\nregenerate with: {sim_command_line(args)}"
+        return f"{views.source}\nregenerate with: {sim_command_line(args)}"
 
     def collect(self, args: argparse.Namespace) -> CollectedViews:
         if not getattr(args, "sim", False):
@@ -100,11 +100,12 @@ class CalibrateSimCommand(CalibrateCommand):
             views = collect_sim_views(args.pose_count, args.seed)
         except HardwareError as error:
             raise SimulationFailed(f"simulated calibration run (seed {args.seed}): {error}") from error
+        print(f"drove the simulated arm to {len(views.images)} views in {time.perf_counter() - start:.1f} s wall"
+              + (f" ({len(views.skipped)} candidate view(s) skipped: unsafe path or board not in clear view)" if views.skipped else ""),
+              file=self.out)
         camera = CameraIntrinsics(views.camera_matrix_px, views.dist_coeffs, views.image_size_px)
-        skipped = f", {len(views.skipped)} candidate view(s) skipped" if views.skipped else ""
         source = (f"simulated cell, seed {args.seed}: {len(views.images)} views of the {views.board_inner_corners[0]}x"
-                  f"{views.board_inner_corners[1]} board ({views.board_square_mm:g} mm) in {time.perf_counter() - start:.1f} s wall"
-                  f"{skipped}")
+                  f"{views.board_inner_corners[1]} board ({views.board_square_mm:g} mm)")
         return CollectedViews(views.images, views.flange2base, views.names,
                               None if args.estimate_intrinsics else camera, views.camera2flange_true, source)
 
