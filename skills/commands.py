@@ -21,7 +21,6 @@ from perception.calibration.chessboard import Chessboard
 from perception.camera import CameraIntrinsics
 from perception.cli import CalibrateCommand, CollectedViews, TrainContactCommand
 from perception.cli.common import check_output_path
-from perception.contact.training import save_contact_csv
 from perception.errors import InvalidInput, PerceptionError
 
 MIN_SIM_VIEWS = 5  #: calibrate_eye_in_hand's minimum
@@ -189,6 +188,8 @@ class TrainContactSimCommand(TrainContactCommand):
         print(f"simulated cell, seed {args.seed}: {len(data.labels)} in-contact samples from {data.episodes} insertion "
               f"episodes in {time.perf_counter() - start:.1f} s wall", file=self.out)
         if args.save_csv is not None:
+            from perception.contact.training import save_contact_csv
+
             save_contact_csv(args.save_csv, data.wrenches, data.labels)
             print(f"samples written to {args.save_csv}", file=self.out)
         return data.wrenches, data.labels

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 
-from executive.inspect import format_summary, summarize
-
 
 class InspectCommand:
     name = "inspect"
@@ -22,6 +20,8 @@ class InspectCommand:
         parser.add_argument("--json", action="store_true", help="machine-readable output")
 
     def run(self, args: argparse.Namespace) -> int:
+        from executive.inspect import format_summary, summarize  # loads rerun: only when used
+
         summary = summarize(args.recording)
         if args.json:
             print(json.dumps(summary.to_dict(), indent=2, default=str))

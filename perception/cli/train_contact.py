@@ -9,9 +9,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from perception.cli.common import EXIT_OK, PerceptionCommand, check_output_path
-from perception.contact.model_io import save_contact_model
-from perception.contact.training import load_contact_csv, train_contact_classifier
 from perception.errors import InvalidInput
+
+# perception.contact (scikit-learn, skops) is imported where it is used, so that building the
+# `chargehand` parser (e.g. `chargehand --help`) does not pay ~1 s for it.
 
 
 class TrainContactCommand(PerceptionCommand):
@@ -50,6 +51,8 @@ class TrainContactCommand(PerceptionCommand):
 
     def collect(self, args: argparse.Namespace) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """Wrenches (N, 6) and labels (N,); override to take them from elsewhere."""
+        from perception.contact.training import load_contact_csv
+
         if args.csv is None:
             raise InvalidInput("--csv is required")
         return load_contact_csv(args.csv)
@@ -61,6 +64,9 @@ class TrainContactCommand(PerceptionCommand):
         if args.output.suffix != ".skops":
             raise InvalidInput(f"-o {args.output}: the model file must end in .skops")
         check_output_path(args.output, "-o")
+        from perception.contact.model_io import save_contact_model
+        from perception.contact.training import train_contact_classifier
+
         wrenches, labels = self.collect(args)
         report = train_contact_classifier(wrenches, labels, args.sigma, penalty, args.folds, args.seed)
         print(f"RBF SVM: sigma {args.sigma:g}, C {penalty:g}", file=self.out)

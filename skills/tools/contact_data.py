@@ -46,12 +46,14 @@ class EpisodeSettings:
 @dataclass
 class ContactData:
     """``wrenches`` (N, 6) in the tool frame (N, N m) and ``labels`` (N,) 1 advance / 0 jammed,
-    with the true lateral offset (m) at each sample for analysis."""
+    with the true lateral offset (m) and the episode index of each sample (samples of one
+    episode are correlated: cross-validate by episode)."""
 
     wrenches: FloatArray
     labels: NDArray[np.int64]
     lateral_offset_m: FloatArray
     episodes: int
+    episode_ids: NDArray[np.int64]
 
 
 def _run_ticks(cell: ChargingCell, n: int, dt_s: float) -> list[FloatArray]:
@@ -109,6 +111,7 @@ def collect_contact_data(samples: int = 400, seed: int = 0, config: CellConfig |
     wrenches: list[FloatArray] = []
     labels: list[int] = []
     lateral: list[float] = []
+    episode_ids: list[int] = []
     episodes = 0
     limits = SafetyLimits(max_force_n=200.0)
     while len(labels) < samples:
@@ -125,5 +128,7 @@ def collect_contact_data(samples: int = 400, seed: int = 0, config: CellConfig |
             labels.append(1 if offset <= settings.aligned_max_offset_m and seated_or_progress else 0)
             wrenches.append(wrench)
             lateral.append(offset)
+            episode_ids.append(episodes - 1)
     n = samples
-    return ContactData(np.array(wrenches[:n]), np.array(labels[:n], dtype=np.int64), np.array(lateral[:n]), episodes)
+    return ContactData(np.array(wrenches[:n]), np.array(labels[:n], dtype=np.int64), np.array(lateral[:n]), episodes,
+                       np.array(episode_ids[:n], dtype=np.int64))
