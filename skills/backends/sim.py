@@ -132,7 +132,8 @@ class SimBackend:
             "peak_force_n": round(self._peak_force_n, 2),
             "peak_lateral_force_n": round(self._peak_lateral_n, 2),
             "true_port_m": [round(float(v), 4) for v in port_t],
-            **{f"{k}_estimate_error_mm_deg": [round(v[0], 3), round(v[1], 3)] for k, v in self.estimate_errors.items()},
+            **{f"{k}_estimate_error_mm": round(v[0], 3) for k, v in self.estimate_errors.items()},
+            **{f"{k}_estimate_error_deg": round(v[1], 3) for k, v in self.estimate_errors.items()},
         }
 
     def close(self) -> None:
