@@ -168,7 +168,7 @@ class TrainContactSimCommand(TrainContactCommand):
     def default_penalty(self, args: argparse.Namespace) -> float:
         return SIM_PENALTY if args.sim else 1.0
 
-    def collect(self, args: argparse.Namespace) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    def collect(self, args: argparse.Namespace) -> tuple[NDArray[np.float64], ...]:
         if not args.sim:
             if args.save_csv is not None:
                 raise InvalidInput("--save-csv is for --sim (the --csv data is already a file)")
@@ -192,7 +192,7 @@ class TrainContactSimCommand(TrainContactCommand):
 
             save_contact_csv(args.save_csv, data.wrenches, data.labels)
             print(f"samples written to {args.save_csv}", file=self.out)
-        return data.wrenches, data.labels
+        return data.wrenches, data.labels, data.episode_ids  # folds keep each insertion episode whole
 
 
 __all__ = ["CalibrateSimCommand", "SimulationFailed", "TrainContactSimCommand"]

@@ -49,8 +49,9 @@ class TrainContactCommand(PerceptionCommand):
         """Options naming the training data (a subclass may add e.g. ``--sim``)."""
         parser.add_argument("--csv", type=Path, help="labelled wrenches: Fx,Fy,Fz,Mx,My,Mz,label")
 
-    def collect(self, args: argparse.Namespace) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-        """Wrenches (N, 6) and labels (N,); override to take them from elsewhere."""
+    def collect(self, args: argparse.Namespace) -> tuple[NDArray[np.float64], ...]:
+        """Wrenches (N, 6), labels (N,) and optionally a group per sample (N,) for grouped
+        cross-validation; override to take them from elsewhere."""
         from perception.contact.training import load_contact_csv
 
         if args.csv is None:
@@ -67,8 +68,10 @@ class TrainContactCommand(PerceptionCommand):
         from perception.contact.model_io import save_contact_model
         from perception.contact.training import train_contact_classifier
 
-        wrenches, labels = self.collect(args)
-        report = train_contact_classifier(wrenches, labels, args.sigma, penalty, args.folds, args.seed)
+        data = self.collect(args)
+        wrenches, labels = data[0], data[1]
+        groups = data[2] if len(data) > 2 else None  # a source may say which samples belong together
+        report = train_contact_classifier(wrenches, labels, args.sigma, penalty, args.folds, args.seed, groups=groups)
         print(f"RBF SVM: sigma {args.sigma:g}, C {penalty:g}", file=self.out)
         save_contact_model(args.output, report.model)
         print(report.summary(), file=self.out)

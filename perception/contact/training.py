@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from sklearn.base import clone
 from sklearn.metrics import confusion_matrix
-from sklearn.model_selection import StratifiedKFold, cross_val_predict
+from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold, cross_val_predict
 
 from perception.contact.classifier import ContactClassifier
 from perception.contact.features import WRENCH_COLUMNS, as_wrenches
@@ -41,6 +41,10 @@ class TrainingReport:
             predicted label (0, 1).
         train_accuracy: accuracy of ``model`` on its own training data.
         support_vectors: number of support vectors of ``model``.
+        grouped: True when the folds kept each group (e.g. one insertion episode) whole, so no
+            fold is tested on samples correlated with its training samples.
+        sample_cv_accuracy: with groups, the ungrouped stratified CV accuracy for comparison
+            (optimistic: neighbouring samples of one episode land in different folds).
     """
 
     model: ContactClassifier
@@ -52,6 +56,8 @@ class TrainingReport:
     confusion: NDArray[np.int64]
     train_accuracy: float
     support_vectors: int
+    grouped: bool = False
+    sample_cv_accuracy: float | None = None
 
     def summary(self) -> str:
         """A human-readable report."""
@@ -59,7 +65,10 @@ class TrainingReport:
         folds = ", ".join(f"{a:.3f}" for a in self.fold_accuracy)
         return (
             f"samples: {self.samples} (label 0 jammed: {self.class_counts.get(0, 0)}, label 1 advance: {self.class_counts.get(1, 0)})\n"
-            f"{self.folds}-fold stratified CV accuracy: {self.cv_accuracy:.3f} (folds: {folds})\n"
+            f"{self.folds}-fold stratified CV accuracy{' (folds keep each episode whole)' if self.grouped else ''}: "
+            f"{self.cv_accuracy:.3f} (folds: {folds})\n"
+            + (f"  ungrouped stratified CV, for comparison (optimistic): {self.sample_cv_accuracy:.3f}\n"
+               if self.sample_cv_accuracy is not None else "") +
             f"confusion (rows true 0/1, columns predicted 0/1): [[{tn}, {fp}], [{fn}, {tp}]]\n"
             f"  false 'advance' on jammed samples: {fp}; false 'jammed' on free samples: {fn}\n"
             f"training accuracy: {self.train_accuracy:.3f}; support vectors: {self.support_vectors}"
@@ -68,13 +77,16 @@ class TrainingReport:
 
 def train_contact_classifier(
     wrenches: ArrayLike, labels: ArrayLike, sigma: float = 1.0, C: float = 1.0, folds: int = 5, seed: int = 0,
-    class_weight: dict | str | None = None,
+    class_weight: dict | str | None = None, groups: ArrayLike | None = None,
 ) -> TrainingReport:
     """Fit a :class:`ContactClassifier` and report stratified k-fold cross-validation.
 
     Args:
         wrenches: shape (N, 6) ``[Fx, Fy, Fz, Mx, My, Mz]``, N and N m.
         labels: shape (N,), 1 = advance, 0 = jammed.
+        groups: optional shape (N,) group of each sample (e.g. its insertion episode): the
+            folds then keep groups whole (``StratifiedGroupKFold``), the honest estimate for
+            correlated samples.
 
     Raises:
         InvalidInput: shapes, labels other than 0/1, or fewer than ``folds`` samples of a label.
@@ -93,9 +105,19 @@ def train_contact_classifier(
     if min(counts.values()) < folds:
         raise InvalidInput(f"each label needs at least {folds} samples for {folds}-fold cross-validation, got {counts}")
     estimator = ContactClassifier(sigma=sigma, C=C, class_weight=class_weight)
-    splitter = StratifiedKFold(n_splits=folds, shuffle=True, random_state=seed)
-    predicted = cross_val_predict(clone(estimator), X, y, cv=splitter)
-    fold_accuracy = [float(np.mean(predicted[test] == y[test])) for _, test in splitter.split(X, y)]
+    sample_splitter = StratifiedKFold(n_splits=folds, shuffle=True, random_state=seed)
+    sample_cv = None
+    if groups is not None:
+        g = np.asarray(groups).reshape(-1)
+        if len(g) != len(y):
+            raise InvalidInput(f"{len(y)} labels but {len(g)} groups")
+        splitter = StratifiedGroupKFold(n_splits=folds, shuffle=True, random_state=seed)
+        predicted = cross_val_predict(clone(estimator), X, y, groups=g, cv=splitter)
+        fold_accuracy = [float(np.mean(predicted[test] == y[test])) for _, test in splitter.split(X, y, g)]
+        sample_cv = float(np.mean(cross_val_predict(clone(estimator), X, y, cv=sample_splitter) == y))
+    else:
+        predicted = cross_val_predict(clone(estimator), X, y, cv=sample_splitter)
+        fold_accuracy = [float(np.mean(predicted[test] == y[test])) for _, test in sample_splitter.split(X, y)]
     model = clone(estimator).fit(X, y)
     return TrainingReport(
         model=model,
@@ -107,6 +129,8 @@ def train_contact_classifier(
         confusion=confusion_matrix(y, predicted, labels=[0, 1]),
         train_accuracy=float(model.score(X, y)),
         support_vectors=int(len(model.svc_.support_vectors_)),
+        grouped=groups is not None,
+        sample_cv_accuracy=sample_cv,
     )
 
 

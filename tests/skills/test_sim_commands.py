@@ -108,7 +108,8 @@ def test_train_contact_sim_small(tmp_path: Path) -> None:
     assert code == 0, err
     assert "simulated cell, seed 3: 60 in-contact samples from" in out
     assert "RBF SVM: sigma 1, C 10" in out
-    assert "5-fold stratified CV accuracy: " in out and "confusion (rows true 0/1, columns predicted 0/1): [[" in out
+    assert "5-fold stratified CV accuracy (folds keep each episode whole): " in out
+    assert "confusion (rows true 0/1, columns predicted 0/1): [[" in out
     classifier = load_contact_model(model)
     assert classifier.sigma == 1.0 and classifier.C == 10.0
     wrenches, labels = load_contact_csv(samples)
