@@ -69,3 +69,6 @@ class BackendFactory(Protocol):
 
     def create(self, settings: BaseModel, limits: LimitsSpec, seed: int) -> Backend:
         """Build and connect. Raises the backend's own error on failure (never moves)."""
+
+    # Optional: ``check_rate(settings, rate_hz) -> str | None`` says why the backend cannot run
+    # at ``rate_hz`` (e.g. not a whole number of physics steps); the loader reports it.

@@ -16,7 +16,12 @@ Rules (documented for mission authors in the README):
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
+from pydantic import BaseModel
+
 from executive.errors import Diagnostic
+from executive.params import unit_of
 from executive.mission import MissionSpec
 from executive.tree import Route, StateNode
 from executive.validation import close_matches
@@ -67,8 +72,12 @@ class _Checker:
                 self.error(node, ("on",) if wired else (),
                            f"outcome '{outcome}' of {self.what(node)} is not wired: add "
                            f"'{outcome}: <target>' to its 'on' ({targets})")
-        if "timeout" in outs and "timeout" not in node.routes and "failed" in node.routes:
-            node.routes["timeout"] = node.routes["failed"]
+        if "timeout" in outs and "timeout" not in node.routes:
+            if "failed" in node.routes:
+                node.routes["timeout"] = node.routes["failed"]
+            else:
+                self.error(node, ("timeout_s",), f"timeout_s: {self.what(node)} can time out but 'timeout' "
+                           f"leads nowhere: wire 'timeout' (or 'failed') in its 'on' ({targets})")
         retry = node.spec.retry
         if retry is not None:
             for outcome in retry.on or ():
@@ -185,6 +194,46 @@ def check_blackboard(root: StateNode, spec: MissionSpec, locator: Locator) -> li
     return diags
 
 
+_LIMITED_UNITS = {  # param unit -> (limit field, how the hardware treats a larger value)
+    "m/s": ("max_speed_mps", "the hardware would refuse the move"),
+    "m/s^2": ("max_accel_mps2", "the hardware would refuse the move"),
+    "rad/s": ("max_joint_speed_radps", "the hardware would refuse the move"),
+    "N": ("max_force_n", "the protective stop would trip first"),
+}
+
+
+def _limited_values(model: BaseModel, prefix: str) -> Iterator[tuple[str, str, float]]:
+    """(dotted name, unit, value) of every number param with a limited unit, nested too."""
+    for name, info in type(model).model_fields.items():
+        value = getattr(model, name)
+        if isinstance(value, BaseModel):
+            yield from _limited_values(value, f"{prefix}{name}.")
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            unit = unit_of(info)
+            if unit in _LIMITED_UNITS:
+                yield f"{prefix}{name}", unit, float(value)
+
+
+def check_limits(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
+    """Skill params that the mission's own limits make impossible (a speed above
+    ``max_speed_mps``, a force threshold the protective stop trips before)."""
+    diags = []
+    for leaf in root.leaves():
+        if leaf.params is None:
+            continue
+        for name, unit, value in _limited_values(leaf.params, ""):
+            field, why = _LIMITED_UNITS[unit]
+            limit = getattr(spec.limits, field)
+            too_big = value >= limit if unit == "N" else value > limit
+            if too_big:
+                word = "is not below" if unit == "N" else "exceeds"
+                diags.append(locator.diag(
+                    leaf.key_path + ("params", *name.split(".")),
+                    f"state {leaf.label} (skill '{leaf.spec.skill}'): params.{name}: {value:g} {unit} {word} "  # type: ignore[attr-defined]
+                    f"limits.{field} = {limit:g} {unit}; {why}"))
+    return diags
+
+
 def check_tree(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
     """Every semantic check; returns the problems found (empty when the tree is sound)."""
     checker = _Checker(locator)
@@ -198,4 +247,4 @@ def check_tree(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Dia
             checker.parallel(node)
     if checker.diags:
         return checker.diags
-    return check_blackboard(root, spec, locator)
+    return check_limits(root, spec, locator) + check_blackboard(root, spec, locator)

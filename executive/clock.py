@@ -39,6 +39,7 @@ class WallClock:
         self.period_s = period_s
         self.ticks = 0
         self._t0 = time.monotonic()
+        self._skipped_s = 0.0
 
     def now_s(self) -> float:
         return time.monotonic() - self._t0
@@ -47,10 +48,13 @@ class WallClock:
         self.ticks += 1
 
     def wait_next_tick(self) -> float:
-        """Sleep until the next tick is due; returns how late it is (s, >= 0)."""
-        due = self._t0 + self.ticks * self.period_s
+        """Sleep until the next tick is due; returns how late it is (s, >= 0). After a stall
+        longer than a period the schedule restarts from now (no burst of catch-up ticks)."""
+        due = self._t0 + self._skipped_s + self.ticks * self.period_s
         delay = due - time.monotonic()
         if delay > 0:
             time.sleep(delay)
             return 0.0
+        if -delay > self.period_s:
+            self._skipped_s += -delay  # skip the missed ticks instead of running them back to back
         return -delay

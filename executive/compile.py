@@ -209,7 +209,6 @@ class _Compiler:
     def wire(self, node: StateNode) -> None:
         uid = state_uid(node)
         src = self.states[uid]
-        retry = node.spec.retry
         for outcome in node.declared_outcomes():
             if outcome not in node.routes:
                 continue
@@ -230,10 +229,18 @@ class _Compiler:
                     src.to(self.states[wait_uid(node)], event="error.execution",
                            cond=[self._error_is(uid), self._retry_ok(uid, None)])
                 src.to(tgt, event="error.execution", cond=self._error_is(uid))
+        self._preempt_and_wait(node, src)
+
+    def _preempt_and_wait(self, node: StateNode, src: Any) -> None:
+        """The preempt route of ``node`` (also taken from its retry wait) and the wait's
+        way back into ``node``."""
+        wuid = wait_uid(node) if node.spec.retry is not None else None
         if "preempted" in node.routes:
-            src.to(self.target(node, "preempted"), event=PREEMPT_EVENT)
-        if retry is not None:
-            wuid = wait_uid(node)
+            target = self.target(node, "preempted")
+            src.to(target, event=PREEMPT_EVENT)
+            if wuid is not None:
+                self.states[wuid].to(target, event=PREEMPT_EVENT)
+        if wuid is not None:
             self.states[wuid].to(src, event=outcome_event(wuid, "done"))
 
     def compound_events(self, node: StateNode, outcome: str) -> tuple[list[str], str | None]:
@@ -249,7 +256,6 @@ class _Compiler:
         src = self.states[uid]
         spec = node.spec
         outcomes = list(spec.outcomes)  # type: ignore[attr-defined]
-        retry = spec.retry
         early = outcomes if spec.done_when == "first" else (  # type: ignore[attr-defined]
             spec.interrupt_on if spec.interrupt_on is not None  # type: ignore[attr-defined]
             else [o for o in outcomes if o == "failed"])
@@ -271,12 +277,11 @@ class _Compiler:
                            cond=[cond, self._retry_ok(uid, None)])
                 src.to(tgt, event=f"done.state.{uid}", cond=cond)
         if "timeout" in node.routes:
-            src.to(self.target(node, "timeout"), event=outcome_event(uid, "timeout"))
-        if "preempted" in node.routes:
-            src.to(self.target(node, "preempted"), event=PREEMPT_EVENT)
-        if retry is not None:
-            wuid = wait_uid(node)
-            self.states[wuid].to(src, event=outcome_event(wuid, "done"))
+            event = outcome_event(uid, "timeout")
+            if "timeout" in node.retry_outcomes():
+                src.to(self.states[wait_uid(node)], event=event, cond=self._retry_ok(uid, None))
+            src.to(self.target(node, "timeout"), event=event)
+        self._preempt_and_wait(node, src)
 
     def _all_done_is(self, node: StateNode, outcome: str, order: list[str]) -> Callable[..., bool]:
         """True when, all regions being final, ``outcome`` is the first in ``order`` reached."""

@@ -153,9 +153,14 @@ def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
                     f"{', '.join(sorted(backends.entries)) or 'none'}")
         loader.error(("robot", "backend"), f"robot.backend: backend '{selected}' is {why}")
         return None
-    model = backends.entries[selected].settings_model
-    settings, _ = validate_model(model, spec.robot.settings.get(selected, {}), loader.loc,
+    factory = backends.entries[selected]
+    settings, _ = validate_model(factory.settings_model, spec.robot.settings.get(selected, {}), loader.loc,
                                  base + (selected,), prefix=f"robot.settings.{selected}.", context=loader.context)
+    check = getattr(factory, "check_rate", None)  # optional: can this backend run at this rate?
+    if settings is not None and check is not None:
+        problem = check(settings, spec.robot.rate_hz)
+        if problem:
+            loader.error(("robot", "rate_hz"), f"robot.rate_hz: {problem}")
     return settings
 
 
@@ -199,7 +204,7 @@ def check_mission(raw: Any, locator: Locator, skills: Registry[Any],
 
 
 def load_mission(path: str | Path, skills: Registry[Any], backends: Registry[Any] | None = None,
-                 overrides: Sequence[str] = ()) -> CheckedMission:
+                 overrides: Sequence[str | tuple[str, str]] = ()) -> CheckedMission:
     """Read, override (``key.path=value`` strings) and check a mission file.
 
     Blocks on file I/O only. Raises MissionError with every problem found.
@@ -211,7 +216,7 @@ def load_mission(path: str | Path, skills: Registry[Any], backends: Registry[Any
 
 def load_mission_text(text: str, file: str, skills: Registry[Any],
                       backends: Registry[Any] | None = None,
-                      overrides: Sequence[str] = ()) -> CheckedMission:
+                      overrides: Sequence[str | tuple[str, str]] = ()) -> CheckedMission:
     """Same as :func:`load_mission` for YAML text; ``file`` names it in messages."""
     raw, locator = parse_yaml(text, file)
     raw = apply_overrides(raw, locator, overrides)

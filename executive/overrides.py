@@ -14,10 +14,8 @@ import copy
 from collections.abc import Sequence
 from typing import Any
 
-import yaml
-
 from executive.errors import Diagnostic, MissionError
-from executive.yamlsrc import KeyPath, Locator
+from executive.yamlsrc import KeyPath, Locator, parse_yaml
 
 TOP_LEVEL = ("name", "version", "description", "robot", "limits", "blackboard", "root")
 
@@ -71,9 +69,10 @@ def _set(raw: Any, path: KeyPath, value: Any) -> None:
     node[path[-1]] = value
 
 
-def apply_overrides(raw: Any, locator: Locator, overrides: Sequence[str]) -> Any:
+def apply_overrides(raw: Any, locator: Locator, overrides: Sequence[str | tuple[str, str]]) -> Any:
     """Return a copy of ``raw`` with every ``key.path=value`` applied, and update
-    ``locator`` so messages about overridden values name the ``--set`` argument.
+    ``locator`` so messages about overridden values name the ``--set`` argument (an entry
+    ``(label, "key.path=value")`` names ``label`` instead, e.g. ``--rate-hz 300``).
 
     Raises MissionError listing every malformed override.
     """
@@ -83,17 +82,17 @@ def apply_overrides(raw: Any, locator: Locator, overrides: Sequence[str]) -> Any
         return raw
     out = copy.deepcopy(raw)
     diags = []
-    for item in overrides:
-        where = f"--set {item}"
+    for entry in overrides:
+        where, item = entry if isinstance(entry, tuple) else (f"--set {entry}", entry)
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
             diags.append(Diagnostic(where, 0, 0, "expected key.path=value, found no '='"))
             continue
-        try:
-            value = yaml.safe_load(text) if text.strip() else ""
-        except yaml.YAMLError as exc:
-            diags.append(Diagnostic(where, 0, 0, f"expected a YAML value after '=', found '{text}' "
-                                                 f"({getattr(exc, 'problem', exc)})"))
+        try:  # the same YAML rules as the file (YAML 1.2 booleans, no cycles)
+            value = parse_yaml(text, where)[0] if text.strip() else ""
+        except MissionError as exc:
+            reason = "; ".join(d.message for d in exc.diagnostics)
+            diags.append(Diagnostic(where, 0, 0, f"expected a YAML value after '=', found '{text}' ({reason})"))
             continue
         try:
             path = resolve_path(out, key.strip())

@@ -29,7 +29,10 @@ def param(default: Any = _MISSING, *, unit: str = "", doc: str = "", **constrain
 
 def _existing_file(value: str, info: ValidationInfo) -> str:
     base = (info.context or {}).get("mission_dir")
-    path = Path(value).expanduser()
+    try:
+        path = Path(value).expanduser()
+    except RuntimeError as exc:  # '~nosuchuser/...'
+        raise ValueError(f"expected an existing file, found '{value}' ({exc})") from None
     if not path.is_absolute() and base is not None:
         path = Path(base) / path
     if not path.is_file():

@@ -28,6 +28,7 @@ from executive.compile import (
     compile_mission,
     outcome_event,
     state_uid,
+    wait_uid,
 )
 from executive.errors import RunError, SkillContractError
 from executive.load import CheckedMission
@@ -46,6 +47,7 @@ class _Active:
     skill: Skill
     ctx: SkillContext
     start_s: float
+    start_failed: bool = False
 
 
 class _Listener:
@@ -101,8 +103,8 @@ class Runner:
         self._active: dict[str, _Active] = {}
         self._deadlines: dict[str, float] = {}
         self._wait_due: dict[str, float] = {}
+        self._start_errors: list[tuple[str, BaseException]] = []
         self._attempts: dict[str, int] = {}
-        self._retrying: set[str] = set()
         self._visits_open: dict[str, tuple[float, str]] = {}
         self._visits: list[Visit] = []
         self._cause = ("", "")
@@ -197,7 +199,7 @@ class Runner:
                 self.step()
                 ticks += 1
                 if max_ticks is not None and ticks >= max_ticks and self.result is None:
-                    self._finish("aborted", reason=f"stopped after max_ticks={max_ticks}")
+                    self._finish("aborted", reason=f"stopped after max_ticks={max_ticks}", hard=True)
         except BaseException as exc:
             if self.result is None:
                 self._crash(exc)
@@ -223,10 +225,16 @@ class Runner:
         if fault:
             self._finish("fault", reason=fault, hard=True, fault=fault)
             return
+        pending, self._start_errors = self._start_errors, []  # new ones wait for the next tick
+        for uid, exc in pending:
+            if uid in self._active:
+                reason = f"{type(exc).__name__} in start(): {exc}"
+                self._record_failure(self.compiled.nodes[uid].path_str, FAILED, reason)
+                self._send("error.execution", (FAILED, reason), error=StateStartError(uid, exc))
         now = self.clock.now_s()
         if self._deadlines:
             for uid, deadline in list(self._deadlines.items()):
-                if now >= deadline and uid in self._deadlines:
+                if now >= deadline and self._deadlines.pop(uid, None) is not None:
                     node = self.compiled.nodes[uid]
                     reason = f"timed out after {node.spec.timeout_s:g} s"
                     self._record_failure(node.path_str, "timeout", reason)
@@ -236,8 +244,8 @@ class Runner:
                 if now >= due and wuid in self._wait_due:
                     self._send(outcome_event(wuid, "done"), ("retry", "retrying"))
         for uid, act in list(self._active.items()):
-            if uid not in self._active:
-                continue  # exited by an earlier event this tick
+            if uid not in self._active or act.start_failed:
+                continue  # exited by an earlier event this tick, or its start() failed
             status = self._tick_skill(act)
             if status is not None:
                 self._finish_skill(uid, act, status)
@@ -272,11 +280,11 @@ class Runner:
             self._record_failure(act.node.path_str, done.outcome, done.reason)
         self._send(outcome_event(uid, done.outcome), (done.outcome, done.reason))
 
-    def _send(self, event: str, cause: tuple[str, str]) -> None:
+    def _send(self, event: str, cause: tuple[str, str], **kwargs: Any) -> None:
         assert self.sm is not None
         self._cause = cause
         self._event = event
-        self.sm.send(event)
+        self.sm.send(event, **kwargs)
         self._flush_transitions(event)
 
     def _flush_transitions(self, event: str) -> None:
@@ -315,17 +323,13 @@ class Runner:
             node = self.compiled.waits[uid]
             nuid = state_uid(node)
             self._attempts[nuid] = self._attempts.get(nuid, 1) + 1
-            self._retrying.add(nuid)
             assert node.spec.retry is not None
             self._wait_due[uid] = now + node.spec.retry.delay_s
             self._visits_open[uid] = (now, self.labels[uid])
             return
         node = self.compiled.nodes[uid]
-        if node.spec.retry is not None:
-            if uid in self._retrying:
-                self._retrying.discard(uid)
-            else:
-                self._attempts[uid] = 1
+        if node.spec.retry is not None and self._event != outcome_event(wait_uid(node), "done"):
+            self._attempts[uid] = 1  # a fresh entry, not a retry: all attempts again
         if node.spec.timeout_s is not None:
             self._deadlines[uid] = now + node.spec.timeout_s
         if node.kind != "skill":
@@ -337,10 +341,10 @@ class Runner:
         try:
             skill.start(ctx)
         except Exception as exc:
-            reason = f"{type(exc).__name__} in start(): {exc}"
-            self._record_failure(node.path_str, FAILED, reason)
-            self._cause = (FAILED, reason)
-            raise StateStartError(uid, exc) from exc
+            # Routed as ``error.execution`` at the next tick, not inside this macrostep: a chain
+            # of failing starts must not spin without giving preemption a chance.
+            self._active[uid].start_failed = True
+            self._start_errors.append((uid, exc))
 
     def exited(self, uid: str) -> None:
         now = self.clock.now_s()
@@ -461,7 +465,7 @@ class Runner:
         else:
             code = EXIT_CODES.get(outcome, 1)
         failed_state, failure = (None, "")
-        if code != 0 and self._last_failure is not None:
+        if code not in (0, EXIT_CODES["preempted"]) and self._last_failure is not None:
             failed_state = self._last_failure[0]
             failure = f"{self._last_failure[1]}: {self._last_failure[2]}".rstrip(": ")
         summary: dict[str, Any] = {}

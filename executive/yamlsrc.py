@@ -105,20 +105,47 @@ class _Builder:
         self.loc = locator
         self.constructor = _Constructor()
         self.errors: list[Diagnostic] = []
+        self._open: set[int] = set()  # nodes being built: an alias back into one is a cycle
 
     def build(self, node: Node, path: KeyPath) -> Any:
         self.loc.value_marks[path] = _mark(node)
+        if id(node) in self._open:
+            m = _mark(node)
+            raise MissionError([Diagnostic(self.loc.file, m.line, m.col,
+                                           "expected a finite document, found an alias that contains itself")])
         if isinstance(node, MappingNode):
-            self.constructor.flatten_mapping(node)
-            out: dict[Any, Any] = {}
-            for key_node, value_node in node.value:
-                key = self.constructor.construct_object(key_node, deep=True)
-                if not isinstance(key, (str, int, float, bool)) or key is None:
-                    m = _mark(key_node)
-                    self.errors.append(Diagnostic(self.loc.file, m.line, m.col,
-                                                  f"expected a plain mapping key, found {key!r}"))
-                    continue
-                if key in out:
+            self._open.add(id(node))
+            try:
+                return self._mapping(node, path)
+            finally:
+                self._open.discard(id(node))
+        if isinstance(node, SequenceNode):
+            self._open.add(id(node))
+            try:
+                return [self.build(child, path + (i,)) for i, child in enumerate(node.value)]
+            finally:
+                self._open.discard(id(node))
+        assert isinstance(node, ScalarNode)
+        return self.constructor.construct_object(node)
+
+    def _mapping(self, node: MappingNode, path: KeyPath) -> dict[Any, Any]:
+        own = {id(k) for k, _ in node.value if k.tag != "tag:yaml.org,2002:merge"}
+        self.constructor.flatten_mapping(node)
+        out: dict[Any, Any] = {}
+        merged: set[Any] = set()
+        for key_node, value_node in node.value:
+            key = self.constructor.construct_object(key_node, deep=True)
+            if not isinstance(key, (str, int, float, bool)) or key is None:
+                m = _mark(key_node)
+                self.errors.append(Diagnostic(self.loc.file, m.line, m.col,
+                                              f"expected a plain mapping key, found {key!r}"))
+                continue
+            if key in out:
+                if key in merged and id(key_node) in own:
+                    merged.discard(key)  # an own key overrides one merged from `<<: *anchor`
+                elif id(key_node) not in own:
+                    continue  # merged twice: the first merge wins, as in YAML
+                else:
                     m = _mark(key_node)
                     first = self.loc.key_marks[path + (key,)]
                     self.errors.append(Diagnostic(
@@ -126,13 +153,11 @@ class _Builder:
                         f"duplicate key '{key}' (first defined at line {first.line}); "
                         "keys and state names must be unique in their mapping"))
                     continue
-                self.loc.key_marks[path + (key,)] = _mark(key_node)
-                out[key] = self.build(value_node, path + (key,))
-            return out
-        if isinstance(node, SequenceNode):
-            return [self.build(child, path + (i,)) for i, child in enumerate(node.value)]
-        assert isinstance(node, ScalarNode)
-        return self.constructor.construct_object(node)
+            elif id(key_node) not in own:
+                merged.add(key)
+            self.loc.key_marks[path + (key,)] = _mark(key_node)
+            out[key] = self.build(value_node, path + (key,))
+        return out
 
 
 def parse_yaml(text: str, file: str) -> tuple[Any, Locator]:

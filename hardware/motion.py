@@ -10,6 +10,7 @@ decided by the backend (it has the measurements) and reported back with
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,8 +92,28 @@ class MotionEngine:
         q1 = np.asarray(q_rad, float)
         lim.check_workspace(self.limits, self.kin.tcp2base(q1)[:3, 3], "final TCP position")
         path = JointPath(self.q_cmd, q1)
-        self._start(_Segment("joint", self.time_s, Trapezoid(path.length, speed_radps,
-                                                              accel_radps2), path), None)
+        profile = Trapezoid(path.length, speed_radps, accel_radps2)
+        self._validate_joint_path(path, profile)
+        self._start(_Segment("joint", self.time_s, profile, path), None)
+
+    def _validate_joint_path(self, path: JointPath, profile: Trapezoid) -> None:
+        """The TCP along a joint move: inside the workspace, and never faster than
+        ``max_tcp_speed_mps`` at the profile's peak joint speed (sampled every ~0.05 rad)."""
+        if path.length <= 0.0:
+            return
+        rate = (path.q1 - path.q0) / path.length  # dq/ds, the profile runs s from 0 to length
+        n = int(min(max(2, math.ceil(path.length / 0.05) + 1), 60))
+        worst = 0.0
+        for u in np.linspace(0.0, 1.0, n):
+            q = path.q(float(u))
+            lim.check_workspace(self.limits, self.kin.tcp2base(q)[:3, 3], f"TCP on the joint path ({u:.0%})")
+            worst = max(worst, float(np.linalg.norm(self.kin.jacobian_tcp(q)[:3] @ rate)))
+        tcp_peak = worst * profile.peak_speed
+        if tcp_peak > self.limits.max_tcp_speed_mps:
+            safe = self.limits.max_tcp_speed_mps / worst
+            raise LimitViolation(
+                f"joint move: the TCP would reach {tcp_peak:.3f} m/s, above max_tcp_speed_mps "
+                f"{self.limits.max_tcp_speed_mps:g} m/s; use speed_radps <= {safe:.3f} rad/s")
 
     def move_velocity(
         self, twist_base: FloatArray, accel_mps2: float, stop_on_force_n: float | None = None

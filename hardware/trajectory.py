@@ -37,6 +37,11 @@ class Trapezoid:
         return min(self.speed, math.sqrt(self.distance * self.accel))
 
     @property
+    def peak_speed(self) -> float:
+        """Highest speed the profile reaches (distance units per second)."""
+        return self._peak
+
+    @property
     def duration_s(self) -> float:
         """Total time, s."""
         if self.distance <= 0.0:

@@ -55,7 +55,7 @@ root:
       states:
         survey:
           skill: move_joints
-          params: {q_rad: [3.404, -2.1074, 2.2328, -3.267, -1.8332, 0.0], speed_radps: 0.8}
+          params: {q_rad: [3.404, -2.1074, 2.2328, -3.267, -1.8332, 0.0], speed_radps: 0.5}
           on: {succeeded: locate}
         locate:
           description: coarse estimate from the survey pose (the tag is seen obliquely, ~0.33 m away)
@@ -96,7 +96,7 @@ root:
             press_m: 0.0004
             press_speed_mps: 0.005
             slide_m: 0.04
-            direction: 1.0
+            direction: right
             slide_speed_mps: 0.02
             back_off_m: 0.05
             probe_point_m: [0.0, -0.02]     # above the socket: the open cover is far from here
@@ -153,13 +153,13 @@ root:
     unplug:
       skill: retract
       params: {distance_m: 0.08, speed_mps: 0.03}
-      on: {succeeded: succeeded, failed: failed}
+      on: {succeeded: succeeded, failed: failed, preempted: abort}
 
     recover:
       description: "a failure: withdraw the plug along the socket axis"
       skill: retract
       params: {distance_m: 0.08, speed_mps: 0.03}
-      on: {succeeded: failed, failed: failed}
+      on: {succeeded: failed, failed: failed, preempted: abort}
 
     abort:
       description: "Ctrl-C: withdraw the plug, then stop"

@@ -129,9 +129,9 @@ class MoveRelative(MotionSkill):
     def tick(self, ctx: SkillContext) -> Status:
         state = ctx.robot.state()
         guard = self.params.stop_on_force_n
-        if state.motion is MotionStatus.STOPPED and guard is not None:
-            force = force_norm(state)
-            return Done("contact", f"|F| = {force:.1f} N passed {guard:g} N")
+        if state.motion is MotionStatus.STOPPED and guard is not None and force_norm(state) >= 0.5 * guard:
+            # stopped by its force guard (a stop from elsewhere, with no force, is a failure)
+            return Done("contact", f"|F| = {force_norm(state):.1f} N passed {guard:g} N")
         done = motion_done(state, self.name)
         if done is not None and done.outcome == FAILED:
             return done

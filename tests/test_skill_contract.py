@@ -90,3 +90,35 @@ def test_lifecycle_on_the_mock_robot(name: str):
     assert backend.robot.state().motion is not MotionStatus.MOVING
     if isinstance(status, Done) and status.outcome == FAILED:
         assert status.reason, "a failure says why"
+
+
+@pytest.mark.parametrize("name", SKILLS)
+def test_stop_brakes_a_running_motion(name: str):
+    """``stop`` mid-motion must leave the robot stopped, not let the motion run to its end."""
+    cls = REGISTRY.entries[name]
+    raw, blackboard = cls.contract_example()
+    params = parse(cls.Params, raw)
+    backend = MockBackendFactory().create(None, LimitsSpec(), seed=0)
+    clock = [0.0]
+    ctx = _context(cls, params, blackboard, backend.robot, clock)
+    skill = cls(params)
+    skill.start(ctx)
+    moving = False
+    for _ in range(6):
+        status = skill.tick(ctx)
+        if isinstance(status, Done):
+            break
+        backend.step(0.008)
+        clock[0] += 0.008
+        if backend.robot.state().motion is MotionStatus.MOVING:
+            moving = True
+            break
+    if not moving:
+        pytest.skip(f"{name} does not move the robot in its first ticks")
+    skill.stop(ctx)
+    for _ in range(250):
+        if backend.robot.state().motion is not MotionStatus.MOVING:
+            break
+        backend.step(0.008)
+    assert backend.robot.state().motion in (MotionStatus.STOPPED, MotionStatus.PROTECTIVE_STOP), \
+        f"{name}.stop() let the motion finish ({backend.robot.state().motion.value})"

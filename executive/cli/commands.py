@@ -15,6 +15,14 @@ from executive.params import describe_params
 from executive.registry import load_backends, load_skills
 
 
+def _write(path: str, text: str) -> None:
+    """Write an output file; an unwritable path is invalid input, not a traceback."""
+    try:
+        Path(path).write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise ChargehandError(f"-o {path}: cannot write: {exc.strerror}") from None
+
+
 def add_override_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                         help="override a value, validated like the file (repeatable), e.g. "
@@ -22,10 +30,11 @@ def add_override_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", help="run on this backend instead of robot.backend (mock, sim, ur)")
 
 
-def overrides_of(args: argparse.Namespace) -> list[str]:
-    out = list(args.overrides)
+def overrides_of(args: argparse.Namespace) -> list[str | tuple[str, str]]:
+    """``--set`` values, then ``--backend`` as an override that messages name as such."""
+    out: list[str | tuple[str, str]] = list(args.overrides)
     if getattr(args, "backend", None):
-        out.append(f"robot.backend={args.backend}")
+        out.append((f"--backend {args.backend}", f"robot.backend={args.backend}"))
     return out
 
 
@@ -147,7 +156,7 @@ class GraphCommand:
                                   "(e.g. 'apt install graphviz'); use --format mermaid or dot")
         text = formatter.render(compiled.chart_cls, args.format)
         if args.output:
-            Path(args.output).write_text(text, encoding="utf-8")
+            _write(args.output, text)
             print(f"wrote {args.output}")
         else:
             sys.stdout.write(text if text.endswith("\n") else text + "\n")
@@ -171,7 +180,7 @@ class SchemaCommand:
         schema: Any = mission_schema(load_skills(), load_backends())
         text = json.dumps(schema, indent=2)
         if args.output:
-            Path(args.output).write_text(text + "\n", encoding="utf-8")
+            _write(args.output, text + "\n")
         else:
             print(text)
         return 0

@@ -93,28 +93,28 @@ class RunCommand:
         if args.rate_hz is not None and not 1 <= args.rate_hz <= MAX_RATE_HZ:
             raise ChargehandError(f"--rate-hz: expected 1 to {MAX_RATE_HZ:g} Hz, found {args.rate_hz:g}")
         overrides = overrides_of(args)
+        if args.rate_hz is not None:  # checked like the file, with the backend's own rules
+            overrides.append((f"--rate-hz {args.rate_hz:g}", f"robot.rate_hz={args.rate_hz}"))
         if args.host:
-            overrides.append(f"robot.settings.ur.host={args.host}")
+            overrides.append((f"--host {args.host}", f"robot.settings.ur.host={args.host}"))
         backends = load_backends()
         mission = load_mission(args.mission, load_skills(), backends, overrides)
         name = mission.spec.robot.backend
+        rrd = None if args.no_rrd else Path(args.rrd) if args.rrd else default_rrd_path(mission.name)
+        recorder = self._recorder(rrd, args.connect, args.spawn)  # before anything can move
         factory = backends.get(name)()
         try:
             backend = factory.create(mission.backend_settings, mission.spec.limits, args.seed)
         except Exception as exc:  # the backend's own error types are not ours to import
+            if recorder is not None:
+                recorder.close()
             print(f"chargehand: backend '{name}' failed to start: {type(exc).__name__}: {exc}", file=sys.stderr)
             return EXIT_FAULT
         observers: list[Any] = [ConsoleObserver(quiet=args.quiet)]
-        recorder = None
-        rrd = None if args.no_rrd else Path(args.rrd) if args.rrd else default_rrd_path(mission.name)
+        if recorder is not None:
+            observers.append(recorder)
         try:
-            if rrd is not None or args.connect or args.spawn:
-                from executive.observers.rerun_recorder import RerunRecorder
-
-                recorder = RerunRecorder(rrd, connect_url=args.connect, spawn=args.spawn)
-                observers.append(recorder)
-            runner = Runner(mission, backend, seed=args.seed, rate_hz=args.rate_hz,
-                            observers=observers, backend_name=name)
+            runner = Runner(mission, backend, seed=args.seed, observers=observers, backend_name=name)
             with preemption_signals(runner):
                 result = runner.run()
         finally:
@@ -125,3 +125,23 @@ class RunCommand:
             print(f"recording: {rrd}  (open with: rerun {rrd}; headless: rerun --serve-web {rrd}; "
                   f"summary: chargehand inspect {rrd})")
         return result.exit_code
+
+    @staticmethod
+    def _recorder(rrd: Path | None, connect: str | None, spawn: bool) -> Any:
+        """The Rerun recorder, or None; bad paths and URLs are invalid input (exit 2)."""
+        if rrd is None and not connect and not spawn:
+            return None
+        if rrd is not None:
+            if rrd.is_dir():
+                raise ChargehandError(f"--rrd {rrd}: expected a file path, found a directory")
+            if rrd.suffix != ".rrd":
+                raise ChargehandError(f"--rrd {rrd}: expected a file name ending in .rrd")
+        if connect and not connect.startswith(("rerun://", "rerun+http://", "rerun+https://")):
+            raise ChargehandError(f"--connect {connect}: expected a Rerun gRPC URL such as "
+                                  "rerun+http://127.0.0.1:9876/proxy")
+        from executive.observers.rerun_recorder import RerunRecorder
+
+        try:
+            return RerunRecorder(rrd, connect_url=connect, spawn=spawn)
+        except (OSError, RuntimeError, ValueError) as exc:
+            raise ChargehandError(f"cannot open the recording ({rrd or connect}): {exc}") from exc

@@ -43,6 +43,9 @@ def robot_model_records(limits: SafetyLimits) -> list[tm.Record]:
 class RobotTelemetry:
     """Per-tick records of a robot: wrench every tick; joints and TCP every ``every`` ticks."""
 
+    MAX_PATH_POINTS = 2000
+    PATH_STEP_M = 0.0005
+
     def __init__(self, every: int = 5, path_every: int = 25) -> None:
         self.every = max(1, every)
         self.path_every = max(self.every, path_every)
@@ -57,7 +60,18 @@ class RobotTelemetry:
         if tick % self.every == 0:
             out.append(tm.JointAngles(ROBOT_ENTITY, dict(zip(JOINT_NAMES, map(float, state.q_rad), strict=True))))
             out.append(tm.Transform("world/tcp", state.tcp2base, axis_length_m=0.05))
-            self._path.append(tuple(float(v) for v in state.tcp2base[:3, 3]))
+            self._extend_path(state.tcp2base[:3, 3])
             if tick % self.path_every == 0 and len(self._path) > 1:
                 out.append(tm.LineStrip3D("world/tcp_path", np.array(self._path), color_rgb=(255, 200, 0)))
         return out
+
+    def _extend_path(self, point: np.ndarray) -> None:
+        """Keep the TCP path bounded: a point only when the TCP moved ``PATH_STEP_M``, and
+        every other point dropped when it reaches ``MAX_PATH_POINTS`` (the cost per record
+        stays bounded however long the run)."""
+        p = tuple(float(v) for v in point)
+        if self._path and sum((a - b) ** 2 for a, b in zip(p, self._path[-1], strict=True)) < self.PATH_STEP_M ** 2:
+            return
+        self._path.append(p)
+        if len(self._path) >= self.MAX_PATH_POINTS:
+            self._path = self._path[::2]

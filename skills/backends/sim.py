@@ -150,3 +150,13 @@ class SimBackendFactory:
 
     def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> SimBackend:
         return SimBackend(settings or SimSettings(), limits, seed)
+
+    @staticmethod
+    def check_rate(settings: SimSettings, rate_hz: float) -> str | None:
+        """The control period must be a whole number of physics steps."""
+        steps = settings.physics.rate_hz / rate_hz
+        if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+            ok = [r for r in (125, 200, 250, 500) if (settings.physics.rate_hz / r).is_integer()]
+            return (f"expected a rate that divides the physics rate ({settings.physics.rate_hz:g} Hz) into whole "
+                    f"steps, e.g. {', '.join(map(str, ok))} Hz; found {rate_hz:g} Hz ({steps:.3f} steps)")
+        return None

@@ -8,12 +8,14 @@ for insertion is ``port2base @ translation(0, 0, d)`` with no extra rotation.
 from __future__ import annotations
 
 from functools import lru_cache
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
+
+from pydantic import AfterValidator
 
 from executive.params import MissionFile, param
 from executive.skill import SkillParams
@@ -22,9 +24,43 @@ from hardware.interface import CameraIntrinsics as HwIntrinsics
 from hardware.transforms import invert, translation
 from perception.calibration.files import load_hand_eye
 from perception.camera import CameraIntrinsics
+from perception.errors import PerceptionError
 from perception.tag import ArucoTagDetector, FeatureTagDetector, TagGeometry
 
 FloatArray = NDArray[np.float64]
+
+
+@lru_cache(maxsize=8)
+def load_template(path: str) -> NDArray[np.uint8]:
+    """The tag template as a grey image (read once). Raises ValueError if unreadable."""
+    image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
+    if image is None or image.size == 0:
+        raise ValueError(f"expected an image file (PNG, JPEG), found '{path}' that OpenCV cannot read")
+    return image
+
+
+@lru_cache(maxsize=8)
+def camera2flange_from(path: str) -> FloatArray:
+    """The hand-eye result (4, 4) from a calibration file (read once). Raises ValueError."""
+    try:
+        return load_hand_eye(path)
+    except PerceptionError as exc:
+        raise ValueError(f"expected a hand-eye calibration file, found '{path}': {exc}") from None
+
+
+def _template_ok(path: str | None) -> str | None:
+    if path is not None:
+        load_template(path)
+    return path
+
+
+def _hand_eye_ok(path: str) -> str:
+    camera2flange_from(path)
+    return path
+
+
+TemplateFile = Annotated[MissionFile, AfterValidator(_template_ok)]
+HandEyeFile = Annotated[MissionFile, AfterValidator(_hand_eye_ok)]
 
 
 class PoseParam(SkillParams):
@@ -44,14 +80,14 @@ class PoseParam(SkillParams):
 class TagParams(SkillParams):
     """How to find the tag on the cover and where the port is relative to it."""
 
-    template: MissionFile | None = param(None, doc="template image of the tag (PNG; corners = A, B, C, D); "
+    template: TemplateFile | None = param(None, doc="template image of the tag (PNG; corners = A, B, C, D); "
                                          "required for feature detectors")
     tag_size_mm: tuple[float, float] = param((34.0, 24.0), unit="mm", doc="tag width (AB) x height (AD)")
     detector: Literal["sift", "orb", "akaze", "aruco"] = param("sift", doc="feature detector, or aruco")
     aruco_dictionary: str = param("DICT_4X4_50", doc="ArUco dictionary (detector: aruco)")
     aruco_id: int = param(7, ge=0, le=999, doc="ArUco marker id (detector: aruco)")
     aruco_side_mm: float = param(19.2, unit="mm", gt=0, le=200, doc="ArUco marker side (detector: aruco)")
-    camera2flange: MissionFile = param(doc="hand-eye calibration file (chargehand calibrate hand-eye)")
+    camera2flange: HandEyeFile = param(doc="hand-eye calibration file (chargehand calibrate hand-eye)")
     tag2port: PoseParam = param(doc="the tag frame in the port frame, cover closed")
     max_reprojection_error_px: float = param(2.5, unit="px", gt=0, le=20, doc="reject poses above this")
 
@@ -70,10 +106,8 @@ def _detector(template: str | None, size_mm: tuple[float, float], kind: str, dic
         offset = ((size_mm[0] - side_mm) / 2, (size_mm[1] - side_mm) / 2)
         return ArucoTagDetector(side_mm, marker_id, dictionary, max_reprojection_error_px=max_err_px,
                                 marker_offset_mm=offset)
-    image = cv2.imread(str(template), cv2.IMREAD_GRAYSCALE)
-    if image is None:
-        raise ValueError(f"cannot read the tag template image {template}")
-    return FeatureTagDetector(image, geometry, detector=kind, max_reprojection_error_px=max_err_px)
+    return FeatureTagDetector(load_template(str(template)), geometry, detector=kind,
+                              max_reprojection_error_px=max_err_px)
 
 
 def tag_detector(p: TagParams) -> Any:
@@ -81,12 +115,6 @@ def tag_detector(p: TagParams) -> Any:
     are computed once)."""
     return _detector(p.template, tuple(p.tag_size_mm), p.detector, p.aruco_dictionary, p.aruco_id,
                      p.aruco_side_mm, p.max_reprojection_error_px)
-
-
-@lru_cache(maxsize=8)
-def camera2flange_from(path: str) -> FloatArray:
-    """The hand-eye result (4, 4) from a calibration file (read once)."""
-    return load_hand_eye(path)
 
 
 def perception_camera(intrinsics: HwIntrinsics) -> CameraIntrinsics:

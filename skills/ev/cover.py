@@ -8,6 +8,7 @@ where to touch, how far to slide) comes from the mission file.
 from __future__ import annotations
 
 from enum import Enum
+from typing import Literal
 
 import numpy as np
 
@@ -107,8 +108,8 @@ class TouchCover(Skill[TouchParams]):
     def tick(self, ctx: SkillContext) -> Status:
         p = self.params
         state = ctx.robot.state()
-        if state.motion is MotionStatus.STOPPED:
-            return self._contact(ctx, state)
+        if state.motion is MotionStatus.STOPPED and force_norm(state) >= 0.5 * p.force_threshold_n:
+            return self._contact(ctx, state)  # the force guard stopped it (any other stop fails below)
         if state.motion is MotionStatus.DONE:
             if self._phase == "fast":
                 self._phase = "slow"
@@ -145,7 +146,7 @@ class SlideParams(SkillParams):
     press_m: float = param(0.0004, unit="m", ge=0, le=0.005, doc="extra push after contact, keeps light contact")
     press_speed_mps: float = param(0.005, unit="m/s", gt=0, le=0.05, doc="speed of the press")
     slide_m: float = param(0.04, unit="m", gt=0, le=0.2, doc="sideways travel (port x)")
-    direction: float = param(1.0, ge=-1, le=1, doc="+1 slides to the right (+x port), -1 to the left")
+    direction: Literal["right", "left"] = param("right", doc="slide to the right (+x port) or to the left")
     slide_speed_mps: float = param(0.02, unit="m/s", gt=0, le=0.1, doc="slide speed")
     back_off_m: float = param(0.05, unit="m", gt=0, le=0.3, doc="retreat along the axis after the slide")
     probe_point_m: tuple[float, float] = param((0.0, -0.02), unit="m",
@@ -176,6 +177,7 @@ class LSlide(Skill[SlideParams]):
         self._port = np.asarray(ctx.blackboard["port2base"], float)
         self._start = tcp_in_port(ctx.robot.state(), self._port)
         self._peak_lateral_n = 0.0
+        self._sign = 1.0 if self.params.direction == "right" else -1.0
         self._phase = _Phase.PRESS
         p = self.params
         x, y, z = self._start
@@ -197,11 +199,11 @@ class LSlide(Skill[SlideParams]):
         x, y, z = self._start
         if self._phase is _Phase.PRESS:
             self._phase = _Phase.SLIDE
-            end = in_port(self._port, x + p.direction * p.slide_m, y, z + p.press_m)
+            end = in_port(self._port, x + self._sign * p.slide_m, y, z + p.press_m)
             ctx.robot.move_linear(end, p.slide_speed_mps, p.slide_accel_mps2)
         elif self._phase is _Phase.SLIDE:
             self._phase = _Phase.BACK
-            end = in_port(self._port, x + p.direction * p.slide_m, y, p.cover_face_z_m - p.back_off_m)
+            end = in_port(self._port, x + self._sign * p.slide_m, y, p.cover_face_z_m - p.back_off_m)
             ctx.robot.move_linear(end, p.speed_mps, p.accel_mps2)
         elif self._phase is _Phase.BACK:
             self._phase = _Phase.PROBE

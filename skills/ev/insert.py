@@ -7,15 +7,20 @@ the wrench's Fx, Fy (tool frame) are then the port's x, y components.
 from __future__ import annotations
 
 from enum import Enum
+from functools import lru_cache
 from importlib import resources
+from typing import Annotated
 
 import numpy as np
 
 from executive import telemetry as tm
+from pydantic import AfterValidator
+
 from executive.params import MissionFile, param
 from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
-from perception.contact import ADVANCE, load_contact_model, wrench_features
+from perception.contact import ADVANCE, ContactClassifier, load_contact_model, wrench_features
+from perception.errors import PerceptionError
 from skills.common import force_norm, motion_done, stop_if_moving
 from skills.ev.common import in_port, tcp_in_port
 from skills.ev.cover import _nominal_port
@@ -27,6 +32,25 @@ DEFAULT_MODEL = "contact_svm.skops"
 def default_model_path() -> str:
     """The contact model shipped with chargehand (trained on the simulated cell)."""
     return str(resources.files("skills") / "data" / DEFAULT_MODEL)
+
+
+@lru_cache(maxsize=4)
+def contact_model(path: str) -> ContactClassifier:
+    """The contact model in ``path`` (loaded once; skops, trusted types only). ValueError if not."""
+    try:
+        return load_contact_model(path)
+    except PerceptionError as exc:
+        raise ValueError(f"expected a contact model (.skops from chargehand train-contact), found '{path}': "
+                         f"{exc}") from None
+
+
+def _model_ok(path: str | None) -> str | None:
+    if path is not None:
+        contact_model(path)
+    return path
+
+
+ModelFile = Annotated[MissionFile, AfterValidator(_model_ok)]
 
 
 class AlignParams(SkillParams):
@@ -56,7 +80,7 @@ class Align(MotionSkill):
 
 
 class InsertParams(SkillParams):
-    model: MissionFile | None = param(None, doc="contact model (.skops); default: the one shipped, trained on the cell")
+    model: ModelFile | None = param(None, doc="contact model (.skops); default: the one shipped, trained on the cell")
     target_depth_m: float = param(0.0245, unit="m", gt=0, le=0.2, doc="done when the TCP is this deep past the opening")
     free_step_m: float = param(0.003, unit="m", gt=0, le=0.02, doc="step length before the contact zone")
     contact_zone_m: float = param(0.004, unit="m", ge=0, le=0.05, doc="small steps from this far before the opening")
@@ -98,7 +122,7 @@ class SvmInsert(Skill[InsertParams]):
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params
-        model = load_contact_model(p.model or default_model_path())
+        model = contact_model(p.model or default_model_path())
         self._normalizers = model.normalizers_
         self._gate = model.fast_gate()
         self._port = np.asarray(ctx.blackboard["port2base"], float)

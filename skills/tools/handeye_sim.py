@@ -297,7 +297,7 @@ def collect_sim_views(count: int = 20, seed: int = 0, config: CellConfig | None 
     board2base = pose_from_pos_rpy(board.board2base.xyz_m, np.radians(board.board2base.rpy_deg))
     cols, rows = board.inner_corners
     size = ((cols - 1) * board.square_m, (rows - 1) * board.square_m)
-    limits = SafetyLimits(max_joint_speed_radps=1.5)
+    limits = SafetyLimits(max_joint_speed_radps=1.5, max_tcp_speed_mps=1.0)  # free-space moves, away from the car
     cam = cfg.camera.camera2flange
     camera2flange_nominal = pose_from_pos_rpy(cam.xyz_m, np.radians(cam.rpy_deg))
     port = cfg.port

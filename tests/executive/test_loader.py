@@ -94,6 +94,20 @@ def test_override_messages_name_the_argument():
     ]
 
 
+def test_merge_keys_let_states_share_a_definition():
+    text = GOOD.replace("root:\n", "x-pause: &pause {skill: wait, params: {duration_s: 0.5}}\nroot:\n").replace(
+        "    pause: {skill: wait, params: {duration_s: 0.5}}", "    pause:\n      <<: *pause\n      params: {duration_s: 0.2}")
+    m = load_mission_text(text, "good.yaml", *fixed_registries())
+    assert m.root.children["pause"].params.duration_s == 0.2   # the state's own key wins
+
+
+def test_override_values_follow_the_file_yaml_rules():
+    m = load_mission_text(GOOD, "good.yaml", *fixed_registries(), overrides=["description=yes"])
+    assert m.spec.description == "yes"                            # YAML 1.2: not a boolean
+    with pytest.raises(MissionError, match="alias that contains itself"):
+        load_mission_text(GOOD, "good.yaml", *fixed_registries(), overrides=["blackboard.x=&a [*a]"])
+
+
 def test_yaml_12_booleans_keep_on_and_yes_as_text():
     text = GOOD.replace("pause: {skill: wait, params: {duration_s: 0.5}}",
                         "pause: {skill: wait, params: {duration_s: 0.5}, description: yes}")

@@ -250,7 +250,10 @@ def test_start_error_in_one_region_leaves_the_other_running(make_runner):
           on: {done: succeeded, broke: failed}
     """)
     r.start()
-    assert r.active_states() == ("both/a/broke", "both/b")
+    assert r.active_states() == ("both/a", "both/b")          # a's start() raised ...
+    r.step()
+    assert r.active_states() == ("both/a/broke", "both/b")    # ... routed at the next tick
+    assert ("tick", "both/a") not in JOURNAL                   # a failed skill is never ticked
     result = r.run()
     assert result.outcome == "failed" and result.ticks == 2   # b ran its 3 ticks
 
@@ -337,3 +340,110 @@ def test_same_mission_gives_the_same_transitions(make_runner):
 
     assert trace() == trace()
     assert stubs.JOURNAL  # the stubs really ran
+
+
+def test_a_loop_of_failing_starts_stays_preemptible(make_runner):
+    r = make_runner("""
+        press: {skill: boom, params: {where: start}, on: {succeeded: succeeded, failed: back, preempted: safe}}
+        back: {skill: boom, params: {where: start}, on: {succeeded: succeeded, failed: press, preempted: safe}}
+        safe: {skill: count, on: {succeeded: preempted}}
+    """)
+    r.start()
+    r.step(20)                       # one hop per tick: the loop never blocks the tick
+    assert not r.finished
+    r.preempt()
+    result = r.run()
+    assert result.exit_code == 3 and [v.state for v in result.visits][-1] == "safe"
+
+
+def test_preempt_during_a_retry_wait_takes_the_preempt_route(make_runner):
+    r = make_runner("""
+        flaky:
+          skill: count
+          params: {fail_attempts: 5}
+          retry: {max_attempts: 3, delay_s: 1.0}
+          on: {succeeded: succeeded, preempted: safe}
+        safe: {skill: count, on: {succeeded: preempted}}
+    """)
+    r.start()
+    r.step(3)
+    assert r.active_states() == ("flaky (retry wait)",)
+    r.preempt()
+    result = r.run()
+    assert [v.state for v in result.visits][-1] == "safe" and result.exit_code == 3
+    assert result.failed_state is None        # the planned failure is not the story of this run
+
+
+def test_a_timeout_that_leads_nowhere_is_refused():
+    from executive.errors import MissionError
+    from executive.load import load_mission_text
+    from tests.executive.conftest import mission_text
+    from tests.executive.stubs import stub_registry
+
+    text = mission_text("""
+        seq:
+          states:
+            a: {skill: forever, on: {succeeded: done, failed: done}}
+          outcomes: [done]
+          timeout_s: 0.1
+          on: {done: succeeded}
+    """, outcomes="[succeeded]")
+    with pytest.raises(MissionError, match="can time out but 'timeout' leads nowhere"):
+        load_mission_text(text, "t.yaml", stub_registry())
+
+
+def test_a_parallel_state_retries_after_a_timeout(make_runner):
+    r = make_runner("""
+        both:
+          parallel:
+            x: {skill: forever, on: {succeeded: ok, failed: ok}}
+            y: {skill: forever, on: {succeeded: ok, failed: ok}}
+          outcomes: [ok]
+          timeout_s: 0.05
+          retry: {max_attempts: 3}
+          on: {ok: succeeded, timeout: failed}
+    """, rate_hz=100)
+    result = r.run()
+    assert [v.state for v in result.visits].count("both/x") == 3 and result.outcome == "failed"
+
+
+def test_attempts_start_again_when_the_enclosing_state_is_retried(make_runner):
+    r = make_runner("""
+        outer:
+          states:
+            a: {skill: count, params: {fail_attempts: 1}, retry: {max_attempts: 2}, on: {succeeded: b}}
+            b: {skill: choose, params: {outcome: other}, on: {succeeded: done, other: failed}}
+          outcomes: [done, failed]
+          retry: {max_attempts: 2}
+          on: {done: succeeded}
+    """)
+    result = r.run()
+    # each outer attempt gives 'a' its own two attempts: fail, retry, succeed - twice
+    assert [v.state for v in result.visits].count("outer/a") == 4
+
+
+def test_max_ticks_stops_the_robot(make_runner):
+    backend = StubBackend()
+    r = make_runner("""
+        work: {skill: forever, on: {succeeded: succeeded}}
+    """, backend=backend)
+    result = r.run(max_ticks=5)
+    assert result.outcome == "aborted" and backend.safe_stops >= 1 and ("stop", "work") in JOURNAL
+
+
+def test_wall_clock_skips_missed_ticks_after_a_stall():
+    import time as _time
+
+    from executive.clock import WallClock
+
+    clock = WallClock(0.002)
+    clock.wait_next_tick()
+    _time.sleep(0.05)                       # a 25-period stall
+    clock.advance()
+    clock.wait_next_tick()                  # late: the schedule restarts here
+    t0 = _time.monotonic()
+    for _ in range(5):
+        clock.advance()
+        clock.wait_next_tick()
+    assert _time.monotonic() - t0 >= 0.008  # 5 paced ticks, not a catch-up burst
+    assert clock.now_s() >= 0.05            # the clock itself never jumps back

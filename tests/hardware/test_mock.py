@@ -118,7 +118,7 @@ def test_velocity_motion_ramps_and_stop_decelerates() -> None:
 def test_joint_move_and_zero_ft_with_noise() -> None:
     robot = MockRobot(seed=4, wrench_noise_std=(0.1, 0.005))
     target = np.array(DEFAULT_HOME_Q_RAD) + 0.1
-    robot.move_joints(target, 0.5, 1.0)
+    robot.move_joints(target, 0.1, 1.0)  # faster, every joint moving takes the TCP past 0.25 m/s
     run(robot, 5.0)
     np.testing.assert_allclose(robot.state().q_rad, target, atol=1e-12)
     forces = []
@@ -178,3 +178,13 @@ def test_stop_brakes_along_the_path() -> None:
     travelled = y_at_stop - st.tcp2base[1, 3]
     assert travelled == pytest.approx(0.1**2 / (2 * 0.5), abs=0.002)  # v^2 / 2a
     assert abs(st.tcp2base[0, 3] - start[0, 3]) < 1e-9  # still on the line
+
+
+def test_joint_move_faster_than_the_tcp_speed_limit_is_refused() -> None:
+    robot = MockRobot(limits=SafetyLimits(max_tcp_speed_mps=0.05))
+    target = np.array(DEFAULT_HOME_Q_RAD)
+    target[0] += 0.5
+    with pytest.raises(LimitViolation, match=r"the TCP would reach 0\.\d+ m/s, above max_tcp_speed_mps 0\.05"):
+        robot.move_joints(target, 1.0, 2.0)
+    assert robot.state().motion is MotionStatus.IDLE  # nothing moved
+    robot.move_joints(target, 0.05, 1.0)              # slow enough: accepted

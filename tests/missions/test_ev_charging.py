@@ -112,7 +112,7 @@ def test_a_jammed_plug_is_withdrawn(tmp_path: Path):
     assert s.figures["final_tip_depth_mm"] < -40            # withdrawn
 
 
-def test_ctrl_c_during_insertion_withdraws_the_plug(tmp_path: Path):
+def test_ctrl_c_while_charging_withdraws_the_plug(tmp_path: Path):
     rrd = tmp_path / "sigint.rrd"
     proc = subprocess.Popen([str(BIN / "chargehand"), "run", MISSION, "--seed", "3", "--rrd", str(rrd),
                              "--set", "charge.params.duration_s=600"],
