@@ -1,6 +1,6 @@
 """``--set key.path=value`` overrides, applied to the raw mission before it is checked.
 
-A path starts either with a top-level section (``limits.max_force_n=80``,
+A path starts either with a top-level section (``limits.max_force_n=120``,
 ``robot.backend=mock``, ``blackboard.standoff_m=0.25``) or with state names from the root
 down, then keys inside that state (``open_cover.touch.params.force_threshold_n=8``,
 ``insert.timeout_s=30``). The value is read as YAML (``0.1``, ``true``, ``[0, 0, 1]``,

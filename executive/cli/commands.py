@@ -26,7 +26,7 @@ def _write(path: str, text: str) -> None:
 def add_override_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                         help="override a value, validated like the file (repeatable), e.g. "
-                             "--set limits.max_force_n=80 --set approach.params.speed_mps=0.05")
+                             "--set limits.max_force_n=120 --set approach.params.speed_mps=0.05")
     parser.add_argument("--backend", help="run on this backend instead of robot.backend (mock, sim, ur)")
 
 
@@ -45,7 +45,7 @@ class ValidateCommand:
                    "outcome wiring, reachability, blackboard data flow. Every problem is\n"
                    "reported as FILE:LINE:COL: message.\n\n"
                    "examples:\n  chargehand validate missions/ev_charging.yaml\n"
-                   "  chargehand validate missions/*.yaml --set limits.max_force_n=80")
+                   "  chargehand validate missions/*.yaml --set limits.max_force_n=120")
 
     def configure(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("missions", nargs="+", metavar="MISSION.yaml")

@@ -69,7 +69,7 @@ class RunCommand:
         "examples:\n"
         "  chargehand run missions/ev_charging.yaml                # simulation, recording in runs/\n"
         "  chargehand run missions/ev_charging.yaml --seed 7 --rrd out.rrd\n"
-        "  chargehand run missions/ev_charging.yaml --set limits.max_force_n=80\n"
+        "  chargehand run missions/ev_charging.yaml --set limits.max_force_n=120\n"
         "  chargehand run missions/ev_charging.yaml --backend ur --host 192.168.1.10\n"
         "  chargehand run missions/smoke.yaml --backend mock --no-rrd\n\n"
         "exit codes: 0 succeeded, 1 failed, 2 invalid input, 3 preempted, 4 hardware fault")
