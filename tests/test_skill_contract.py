@@ -53,23 +53,26 @@ def test_params_schema(name: str):
     parse(cls.Params, params)
 
 
-def _context(cls: Any, params: BaseModel, blackboard: dict[str, Any], robot: Any, clock: list[float]) -> SkillContext:
-    bb = Blackboard(blackboard)
-    view = bb.view(cls.name, cls.blackboard_reads(params), cls.blackboard_writes(params))
-    return SkillContext(robot=robot, blackboard=view, limits=LimitsSpec(), state_path=cls.name,
-                        now_s=lambda: clock[0], log=lambda level, text: None, publish=lambda r: None)
-
-
-@pytest.mark.parametrize("name", SKILLS)
-def test_lifecycle_on_the_mock_robot(name: str):
+def _started(name: str) -> tuple[Any, SkillContext, Any, list[float]]:
+    """The skill built from its contract example and started on a fresh mock robot:
+    (skill, ctx, backend, clock) - the clock is a one-element list the test advances."""
     cls = REGISTRY.entries[name]
     raw, blackboard = cls.contract_example()
     params = parse(cls.Params, raw)
     backend = MockBackendFactory().create(None, LimitsSpec(), seed=0)
     clock = [0.0]
-    ctx = _context(cls, params, blackboard, backend.robot, clock)
+    view = Blackboard(blackboard).view(cls.name, cls.blackboard_reads(params), cls.blackboard_writes(params))
+    ctx = SkillContext(robot=backend.robot, blackboard=view, limits=LimitsSpec(), state_path=cls.name,
+                       now_s=lambda: clock[0], log=lambda level, text: None, publish=lambda r: None)
     skill = cls(params)
     skill.start(ctx)
+    return skill, ctx, backend, clock
+
+
+@pytest.mark.parametrize("name", SKILLS)
+def test_lifecycle_on_the_mock_robot(name: str):
+    cls = REGISTRY.entries[name]
+    skill, ctx, backend, clock = _started(name)
     status: Any = None
     for _ in range(200):
         status = skill.tick(ctx)
@@ -95,14 +98,7 @@ def test_lifecycle_on_the_mock_robot(name: str):
 @pytest.mark.parametrize("name", SKILLS)
 def test_stop_brakes_a_running_motion(name: str):
     """``stop`` mid-motion must leave the robot stopped, not let the motion run to its end."""
-    cls = REGISTRY.entries[name]
-    raw, blackboard = cls.contract_example()
-    params = parse(cls.Params, raw)
-    backend = MockBackendFactory().create(None, LimitsSpec(), seed=0)
-    clock = [0.0]
-    ctx = _context(cls, params, blackboard, backend.robot, clock)
-    skill = cls(params)
-    skill.start(ctx)
+    skill, ctx, backend, clock = _started(name)
     moving = False
     for _ in range(6):
         status = skill.tick(ctx)
