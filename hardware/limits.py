@@ -43,21 +43,20 @@ def _check_positive(name: str, value: float, unit: str) -> None:
         raise LimitViolation(f"{name} must be a finite number > 0 {unit}, got {value!r}")
 
 
+def _check_max(what: str, value: float, limits: SafetyLimits, field: str, unit: str) -> None:
+    """Raise when ``value`` exceeds the limit ``limits.<field>`` (same unit)."""
+    limit = getattr(limits, field)
+    if value > limit:
+        raise LimitViolation(f"{what} {value:.3f} {unit} exceeds the limit {field}={limit:.3f} {unit}")
+
+
 def check_tcp_speed(limits: SafetyLimits, speed_mps: float, accel_mps2: float) -> None:
     """Raise when a Cartesian move's speed (m/s) or acceleration (m/s^2) is not in
     ``(0, limit]``."""
     _check_positive("speed_mps", speed_mps, "m/s")
     _check_positive("accel_mps2", accel_mps2, "m/s^2")
-    if speed_mps > limits.max_tcp_speed_mps:
-        raise LimitViolation(
-            f"TCP speed {speed_mps:.3f} m/s exceeds the limit max_tcp_speed_mps="
-            f"{limits.max_tcp_speed_mps:.3f} m/s"
-        )
-    if accel_mps2 > limits.max_tcp_accel_mps2:
-        raise LimitViolation(
-            f"TCP acceleration {accel_mps2:.3f} m/s^2 exceeds the limit max_tcp_accel_mps2="
-            f"{limits.max_tcp_accel_mps2:.3f} m/s^2"
-        )
+    _check_max("TCP speed", speed_mps, limits, "max_tcp_speed_mps", "m/s")
+    _check_max("TCP acceleration", accel_mps2, limits, "max_tcp_accel_mps2", "m/s^2")
 
 
 def check_twist(limits: SafetyLimits, twist_base: FloatArray, accel_mps2: float) -> None:
@@ -68,34 +67,17 @@ def check_twist(limits: SafetyLimits, twist_base: FloatArray, accel_mps2: float)
             f"twist_base must be 6 finite numbers [vx vy vz wx wy wz], got {twist}"
         )
     _check_positive("accel_mps2", accel_mps2, "m/s^2")
-    speed = float(np.linalg.norm(twist[:3]))
-    ang = float(np.linalg.norm(twist[3:]))
-    if speed > limits.max_tcp_speed_mps:
-        raise LimitViolation(
-            f"TCP speed |v|={speed:.3f} m/s exceeds the limit max_tcp_speed_mps="
-            f"{limits.max_tcp_speed_mps:.3f} m/s"
-        )
-    if ang > limits.max_tcp_angular_speed_radps:
-        raise LimitViolation(
-            f"TCP angular speed |w|={ang:.3f} rad/s exceeds the limit "
-            f"max_tcp_angular_speed_radps={limits.max_tcp_angular_speed_radps:.3f} rad/s"
-        )
-    if accel_mps2 > limits.max_tcp_accel_mps2:
-        raise LimitViolation(
-            f"TCP acceleration {accel_mps2:.3f} m/s^2 exceeds the limit max_tcp_accel_mps2="
-            f"{limits.max_tcp_accel_mps2:.3f} m/s^2"
-        )
+    _check_max("TCP speed |v|", float(np.linalg.norm(twist[:3])), limits, "max_tcp_speed_mps", "m/s")
+    _check_max("TCP angular speed |w|", float(np.linalg.norm(twist[3:])), limits,
+               "max_tcp_angular_speed_radps", "rad/s")
+    _check_max("TCP acceleration", accel_mps2, limits, "max_tcp_accel_mps2", "m/s^2")
 
 
 def check_joint_speed(limits: SafetyLimits, speed_radps: float, accel_radps2: float) -> None:
     """Raise when a joint move's speed (rad/s) exceeds the limit or either value is not > 0."""
     _check_positive("speed_radps", speed_radps, "rad/s")
     _check_positive("accel_radps2", accel_radps2, "rad/s^2")
-    if speed_radps > limits.max_joint_speed_radps:
-        raise LimitViolation(
-            f"joint speed {speed_radps:.3f} rad/s exceeds the limit max_joint_speed_radps="
-            f"{limits.max_joint_speed_radps:.3f} rad/s"
-        )
+    _check_max("joint speed", speed_radps, limits, "max_joint_speed_radps", "rad/s")
 
 
 def joint_rates_violation(limits: SafetyLimits, qd_radps: FloatArray, where: str) -> str | None:

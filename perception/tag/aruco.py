@@ -24,7 +24,7 @@ from perception.images import as_grey
 from perception.tag.estimate import PoseFromHomography
 from perception.tag.homography import check_homography, template_corners_px, transfer_rms_px
 from perception.tag.refine import EccRefiner
-from perception.tag.roi import clip_box, roi_from_prediction
+from perception.tag.roi import search_box
 from perception.tag.types import TagDetection, TagGeometry, TemplateMatch
 from perception.tag.undistort import Undistorter
 
@@ -104,11 +104,7 @@ class ArucoTagDetector:
             TagNotFound: NO_MARKER, DEGENERATE_HOMOGRAPHY or REPROJECTION_ERROR.
         """
         grey = self._undistorter.apply(as_grey(image), camera)
-        box = None
-        if roi_px is not None:
-            box = clip_box(roi_px, camera.image_size_px)
-        elif predicted_tag2camera is not None:
-            box = roi_from_prediction(predicted_tag2camera, camera, self.geometry)
+        box = search_box(roi_px, predicted_tag2camera, camera, self.geometry)
         x0, y0 = (box[0], box[1]) if box is not None else (0, 0)
         region = grey if box is None else grey[box[1]:box[3], box[0]:box[2]]
         corners_list, ids, _ = self._detector.detectMarkers(region)

@@ -17,7 +17,7 @@ from perception.errors import TagNotFound
 from perception.images import as_grey
 from perception.tag.estimate import PoseFromHomography
 from perception.tag.matcher import TemplateMatcher
-from perception.tag.roi import Box, box_around_points, clip_box, roi_from_prediction
+from perception.tag.roi import Box, box_around_points, clip_box, search_box
 from perception.tag.types import TagDetection, TagGeometry, TemplateMatch
 from perception.tag.undistort import Undistorter
 
@@ -99,12 +99,7 @@ class FeatureTagDetector:
             TagNotFound: with the reason of the last failed step.
         """
         grey = self._undistorter.apply(as_grey(image), camera)
-        size = (grey.shape[1], grey.shape[0])
-        box: Box | None = None
-        if roi_px is not None:
-            box = clip_box(roi_px, size)
-        elif predicted_tag2camera is not None:
-            box = roi_from_prediction(predicted_tag2camera, camera, self.geometry, self.roi_margin_fraction)
+        box = search_box(roi_px, predicted_tag2camera, camera, self.geometry, self.roi_margin_fraction)
         match = self._search(grey, box)
         return self._pose(match, camera, self.name)
 

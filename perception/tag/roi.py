@@ -58,3 +58,19 @@ def roi_from_prediction(
         raise TagNotFound(NotFoundReason.OUTSIDE_IMAGE, "the predicted tag pose is behind the camera")
     corners_px = camera.project(corners_camera)
     return clip_box(box_around_points(corners_px, margin_fraction, min_margin_px), camera.image_size_px)
+
+
+def search_box(
+    roi_px: ArrayLike | None,
+    predicted_tag2camera: ArrayLike | None,
+    camera: CameraIntrinsics,
+    geometry: TagGeometry,
+    margin_fraction: float = 0.5,
+) -> Box | None:
+    """The box a detector searches: the caller's ``roi_px``, else the projection of
+    ``predicted_tag2camera`` with a margin, else None (the whole frame)."""
+    if roi_px is not None:
+        return clip_box(roi_px, camera.image_size_px)
+    if predicted_tag2camera is not None:
+        return roi_from_prediction(predicted_tag2camera, camera, geometry, margin_fraction)
+    return None
