@@ -195,8 +195,8 @@ def check_blackboard(root: StateNode, spec: MissionSpec, locator: Locator) -> li
 
 
 _LIMITED_UNITS = {  # param unit -> (limit field, how the hardware treats a larger value)
-    "m/s": ("max_speed_mps", "the hardware would refuse the move"),
-    "m/s^2": ("max_accel_mps2", "the hardware would refuse the move"),
+    "m/s": ("max_tcp_speed_mps", "the hardware would refuse the move"),
+    "m/s^2": ("max_tcp_accel_mps2", "the hardware would refuse the move"),
     "rad/s": ("max_joint_speed_radps", "the hardware would refuse the move"),
     "N": ("max_force_n", "the protective stop would trip first"),
 }
@@ -216,7 +216,7 @@ def _limited_values(model: BaseModel, prefix: str) -> Iterator[tuple[str, str, f
 
 def check_limits(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
     """Skill params that the mission's own limits make impossible (a speed above
-    ``max_speed_mps``, a force threshold the protective stop trips before)."""
+    ``max_tcp_speed_mps``, a force threshold the protective stop trips before)."""
     diags = []
     for leaf in root.leaves():
         if leaf.params is None:

@@ -52,9 +52,9 @@ class LimitsSpec(Strict):
 
     max_force_n: float = param(150.0, unit="N", gt=0, le=1000, doc="protective stop above this |F|")
     max_torque_nm: float = param(15.0, unit="N m", gt=0, le=100, doc="protective stop above this |M|")
-    max_speed_mps: float = param(0.25, unit="m/s", gt=0, le=1.0, doc="largest commanded TCP speed")
-    max_accel_mps2: float = param(1.0, unit="m/s^2", gt=0, le=10.0, doc="largest commanded TCP acceleration")
-    max_angular_speed_radps: float = param(1.0, unit="rad/s", gt=0, le=3.2, doc="largest TCP angular speed")
+    max_tcp_speed_mps: float = param(0.25, unit="m/s", gt=0, le=1.0, doc="largest commanded TCP speed")
+    max_tcp_accel_mps2: float = param(1.0, unit="m/s^2", gt=0, le=10.0, doc="largest commanded TCP acceleration")
+    max_tcp_angular_speed_radps: float = param(1.0, unit="rad/s", gt=0, le=3.2, doc="largest TCP angular speed")
     max_joint_speed_radps: float = param(1.0, unit="rad/s", gt=0, le=3.2, doc="largest joint speed")
     workspace_m: WorkspaceSpec = Field(default_factory=WorkspaceSpec, description="allowed TCP box (m)")
 

@@ -39,6 +39,7 @@ __all__ = [
     "LimitViolation",
     "MotionStatus",
     "Robot",
+    "StopCause",
     "RobotState",
     "SafetyLimits",
 ]
@@ -52,6 +53,15 @@ class MotionStatus(enum.Enum):
     DONE = "done"  #: the last command reached its target
     STOPPED = "stopped"  #: the last command was ended by ``stop()`` or a contact trigger
     PROTECTIVE_STOP = "protective_stop"  #: a safety limit stopped the robot
+
+
+class StopCause(enum.Enum):
+    """Why the last motion ended before its target (``RobotState.stop_cause``)."""
+
+    COMMANDED = "commanded"  #: ``stop()`` was called
+    FORCE_GUARD = "force_guard"  #: the move's ``stop_on_force_n`` guard fired
+    PROTECTIVE_STOP = "protective_stop"  #: a safety limit (force, torque, workspace, IK) latched a stop
+    FAULT = "fault"  #: a hardware fault (lost connection, emergency stop)
 
 
 @dataclass(frozen=True)
@@ -93,6 +103,10 @@ class RobotState:
         motion: status of the last motion command.
         protective_stop: True while a protective stop is latched.
         fault: text of a hardware fault (lost connection, emergency stop), else None.
+        stop_cause: why the last motion ended early (``motion`` is STOPPED or
+            PROTECTIVE_STOP), else None (moving, done, idle).
+        stop_reason: the backend's text for ``stop_cause`` (e.g. ``"force guard: |F|=5.2 N >
+            5.0 N"``), else ``""``.
     """
 
     time_s: float
@@ -104,6 +118,8 @@ class RobotState:
     motion: MotionStatus
     protective_stop: bool = False
     fault: str | None = None
+    stop_cause: StopCause | None = None
+    stop_reason: str = ""
 
 
 @dataclass(frozen=True)

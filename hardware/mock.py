@@ -8,6 +8,8 @@ returns a uniform gray image with plausible intrinsics. Time advances only in :m
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,6 +61,9 @@ class MockRobot(EngineRobot):
         image_size_px: (width, height) of the gray camera image.
     """
 
+    PHYSICS_DT_S = 0.001
+    """Substep (s) at which a mock with a wall checks the force guard and the limits."""
+
     def __init__(
         self,
         limits: SafetyLimits | None = None,
@@ -97,18 +102,25 @@ class MockRobot(EngineRobot):
         if dt_s <= 0:
             raise ValueError(f"expected dt_s > 0 s, got {dt_s!r}")
         q_prev = self.engine.q_cmd.copy()
-        self.engine.advance(self.engine.time_s + dt_s)
+        t_end = self.engine.time_s + dt_s
+        # With a wall (the only source of force) the guard and the limits are checked at the
+        # mock's "physics rate", 1 kHz, whatever the control rate; without one, once per step.
+        n = max(1, math.ceil(dt_s / self.PHYSICS_DT_S - 1e-9)) if self.wall is not None else 1
+        for k in range(1, n + 1):
+            guard = self.engine.guard_force_n  # the guard of the motion active during this substep
+            self.engine.advance(t_end if k == n else self.engine.time_s + dt_s / n)
+            self._update_wrench()
+            wrench = self._wrench_raw - self._wrench_offset
+            msg = lim.wrench_violation(self._limits, wrench)
+            if msg:
+                self.engine.protective_stop(msg)
+                if k < n:
+                    self.engine.advance(t_end)
+                break
+            force = float(np.linalg.norm(wrench[:3]))
+            if guard is not None and force > guard and self.engine.status is not MotionStatus.PROTECTIVE_STOP:
+                self.engine.guard_stop(self.engine.time_s, force, guard)
         self._qd = (self.engine.q_cmd - q_prev) / dt_s
-        self._update_wrench()
-        wrench = self._wrench_raw - self._wrench_offset
-        msg = lim.wrench_violation(self._limits, wrench)
-        if msg:
-            self.engine.protective_stop(msg)
-            return
-        guard = self.engine.guard_force_n
-        force = float(np.linalg.norm(wrench[:3]))
-        if guard is not None and force > guard:
-            self.engine.guard_stop(self.engine.time_s, force)
 
     def _update_wrench(self) -> None:
         wrench = np.zeros(6)
@@ -137,6 +149,8 @@ class MockRobot(EngineRobot):
             wrench_tcp=self._wrench_raw - self._wrench_offset,
             motion=e.status,
             protective_stop=e.protective_stop_latched,
+            stop_cause=e.stop_cause,
+            stop_reason=e.stop_reason or "",
         )
 
     def capture(self) -> CameraFrame:

@@ -17,7 +17,7 @@ import numpy as np
 
 from hardware import limits as lim
 from hardware.errors import LimitViolation, UnreachableError
-from hardware.interface import MotionStatus, SafetyLimits
+from hardware.interface import MotionStatus, SafetyLimits, StopCause
 from hardware.kinematics import Ur5Kinematics
 from hardware.trajectory import Brake, JointPath, LinearPath, Trapezoid, TwistRamp, integrate_twist
 from hardware.transforms import FloatArray
@@ -57,6 +57,7 @@ class MotionEngine:
         self.status = MotionStatus.IDLE
         self.protective_stop_latched = False
         self.stop_reason: str | None = None
+        self.stop_cause: StopCause | None = None
         self.guard_force_n: float | None = None
         self._seg: _Segment | None = None
         self._lin_per_rad_m = limits.max_tcp_speed_mps / limits.max_tcp_angular_speed_radps
@@ -134,12 +135,17 @@ class MotionEngine:
         if decel_mps2 is not None and (not np.isfinite(decel_mps2) or decel_mps2 <= 0):
             raise LimitViolation(f"decel_mps2 must be > 0 m/s^2 or None, got {decel_mps2!r}")
         decel = self.limits.max_tcp_accel_mps2 if decel_mps2 is None else decel_mps2
+        if self.status is MotionStatus.MOVING and (self._seg is None or not self._seg.braking):
+            self.stop_cause, self.stop_reason = StopCause.COMMANDED, "stop() was called"
         self._brake(self.time_s, decel, MotionStatus.STOPPED)
 
-    def guard_stop(self, at_time_s: float, force_n: float) -> None:
-        """Backend report: the force guard fired at ``at_time_s`` with |F| = ``force_n``.
-        The motion brakes at the maximum deceleration and ends as STOPPED."""
-        self.stop_reason = f"force guard: |F|={force_n:.1f} N > {self.guard_force_n:.1f} N"
+    def guard_stop(self, at_time_s: float, force_n: float, guard_n: float) -> None:
+        """Backend report: the force guard ``guard_n`` (N) of the motion fired at
+        ``at_time_s`` with |F| = ``force_n``. The motion brakes at the maximum deceleration
+        and ends as STOPPED (also when the engine had already reached the target: the
+        backend's physics lags the setpoint by up to one control period)."""
+        self.stop_reason = f"force guard: |F|={force_n:.1f} N > {guard_n:.1f} N"
+        self.stop_cause = StopCause.FORCE_GUARD
         self.guard_force_n = None
         self._brake(at_time_s, self.limits.max_tcp_accel_mps2, MotionStatus.STOPPED)
 
@@ -147,6 +153,7 @@ class MotionEngine:
         """Latch a protective stop: the setpoint freezes where it is now."""
         self.protective_stop_latched = True
         self.stop_reason = reason
+        self.stop_cause = StopCause.PROTECTIVE_STOP
         self.guard_force_n = None
         self._seg = None
         self.twist_cmd = np.zeros(6)
@@ -237,6 +244,7 @@ class MotionEngine:
         self._seg = seg
         self.guard_force_n = guard
         self.stop_reason = None
+        self.stop_cause = None
         self.status = MotionStatus.MOVING
 
     def _finish(self, status: MotionStatus) -> None:

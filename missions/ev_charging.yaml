@@ -25,8 +25,8 @@ robot:
 limits:
   max_force_n: 150               # protective stop in the hardware layer
   max_torque_nm: 15
-  max_speed_mps: 0.25
-  max_accel_mps2: 1.0
+  max_tcp_speed_mps: 0.25
+  max_tcp_accel_mps2: 1.0
   workspace_m: {min_m: [0.2, -0.3, 0.1], max_m: [0.85, 0.5, 0.8]}
 
 # The charging port model (a property of the car, from its drawings), shared by the states

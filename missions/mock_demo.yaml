@@ -12,7 +12,7 @@ robot:
       wall: {point_m: [0.55, 0.0, 0.0], normal: [-1.0, 0.0, 0.0], stiffness_npm: 20000}
 limits:
   max_force_n: 60
-  max_speed_mps: 0.25
+  max_tcp_speed_mps: 0.25
   workspace_m: {min_m: [-0.8, -0.8, 0.0], max_m: [0.8, 0.8, 0.9]}
 root:
   outcomes: [succeeded, failed, preempted]

@@ -20,9 +20,11 @@ def motion_done(state: RobotState, what: str = "motion") -> Done | None:
     if status is MotionStatus.DONE:
         return Done("succeeded")
     if status is MotionStatus.PROTECTIVE_STOP:
-        return Done(FAILED, f"{what}: protective stop (|F| {force_norm(state):.1f} N)")
+        why = state.stop_reason or f"|F| {force_norm(state):.1f} N"
+        return Done(FAILED, f"{what}: protective stop ({why})")
     if status is MotionStatus.STOPPED:
-        return Done(FAILED, f"{what}: stopped before reaching its target")
+        why = f" ({state.stop_reason})" if state.stop_reason else ""
+        return Done(FAILED, f"{what}: stopped before reaching its target{why}")
     if state.fault:
         return Done(FAILED, f"{what}: hardware fault: {state.fault}")
     return None

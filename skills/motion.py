@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from executive.params import param
 from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
-from hardware.interface import MotionStatus
+from hardware.interface import MotionStatus, StopCause
 from skills.common import Vec3, Vec6, force_norm, motion_done, stop_if_moving
 
 
@@ -129,9 +129,9 @@ class MoveRelative(MotionSkill):
     def tick(self, ctx: SkillContext) -> Status:
         state = ctx.robot.state()
         guard = self.params.stop_on_force_n
-        if state.motion is MotionStatus.STOPPED and guard is not None and force_norm(state) >= 0.5 * guard:
-            # stopped by its force guard (a stop from elsewhere, with no force, is a failure)
-            return Done("contact", f"|F| = {force_norm(state):.1f} N passed {guard:g} N")
+        if state.motion is MotionStatus.STOPPED and guard is not None and state.stop_cause is StopCause.FORCE_GUARD:
+            # stopped by its force guard (a stop from elsewhere is a failure)
+            return Done("contact", f"|F| = {force_norm(state):.1f} N passed {guard:g} N ({state.stop_reason})")
         done = motion_done(state, self.name)
         if done is not None and done.outcome == FAILED:
             return done

@@ -72,12 +72,15 @@ class SimRobot(EngineRobot):
         t0 = self.time_s
         t1 = t0 + n_substeps * self.dt
         q_from = self._q_sent
+        # The guard of the motion running during this period, read before the engine moves the
+        # setpoint to t1: a move that the setpoint finishes within the period is still
+        # travelling in the physics until t1 and must stay guarded.
+        guard = self.engine.guard_force_n
         q_to = self.engine.advance(t1).copy()
         qd_to = (q_to - q_from) / (t1 - t0)
         frozen = self.engine.status is MotionStatus.PROTECTIVE_STOP
         f_lim2 = self._limits.max_force_n ** 2
         m_lim2 = self._limits.max_torque_nm ** 2
-        guard = self.engine.guard_force_n
         g2 = math.inf if guard is None else guard * guard
         zero6 = [0.0] * 6
         qd_list = qd_to.tolist()
@@ -101,7 +104,7 @@ class SimRobot(EngineRobot):
                 self.engine.hold_at(q_k)
                 frozen = True
             elif f2 > g2:
-                self.engine.guard_stop(t0 + k * self.dt, math.sqrt(f2))
+                self.engine.guard_stop(t0 + k * self.dt, math.sqrt(f2), guard or 0.0)
                 self.engine.hold_at(q_k)
                 frozen = True
         self._q_sent = q_k.copy()

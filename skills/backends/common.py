@@ -18,9 +18,9 @@ ROBOT_ENTITY = "world/robot"
 def safety_limits(spec: LimitsSpec) -> SafetyLimits:
     """The hardware layer's limits from the mission's ``limits`` section."""
     return SafetyLimits(
-        max_tcp_speed_mps=spec.max_speed_mps,
-        max_tcp_accel_mps2=spec.max_accel_mps2,
-        max_tcp_angular_speed_radps=spec.max_angular_speed_radps,
+        max_tcp_speed_mps=spec.max_tcp_speed_mps,
+        max_tcp_accel_mps2=spec.max_tcp_accel_mps2,
+        max_tcp_angular_speed_radps=spec.max_tcp_angular_speed_radps,
         max_joint_speed_radps=spec.max_joint_speed_radps,
         max_force_n=spec.max_force_n,
         max_torque_nm=spec.max_torque_nm,

@@ -14,7 +14,7 @@ import numpy as np
 
 from executive.params import param
 from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
-from hardware.interface import MotionStatus
+from hardware.interface import MotionStatus, StopCause
 from hardware.transforms import translation
 from skills.common import force_norm, motion_done, stop_if_moving
 from skills.ev.common import in_port, tcp_in_port
@@ -108,7 +108,7 @@ class TouchCover(Skill[TouchParams]):
     def tick(self, ctx: SkillContext) -> Status:
         p = self.params
         state = ctx.robot.state()
-        if state.motion is MotionStatus.STOPPED and force_norm(state) >= 0.5 * p.force_threshold_n:
+        if state.motion is MotionStatus.STOPPED and state.stop_cause is StopCause.FORCE_GUARD:
             return self._contact(ctx, state)  # the force guard stopped it (any other stop fails below)
         if state.motion is MotionStatus.DONE:
             if self._phase == "fast":
@@ -188,7 +188,8 @@ class LSlide(Skill[SlideParams]):
         state = ctx.robot.state()
         w = state.wrench_tcp
         self._peak_lateral_n = max(self._peak_lateral_n, float(np.hypot(w[0], w[1])))
-        if self._phase is _Phase.PROBE and state.motion is MotionStatus.STOPPED:
+        if (self._phase is _Phase.PROBE and state.motion is MotionStatus.STOPPED
+                and state.stop_cause is StopCause.FORCE_GUARD):
             return self._back_from_probe(ctx, "cover_stuck", f"probe touched the closed cover "
                                                              f"(|F| = {force_norm(state):.1f} N)")
         if state.motion is MotionStatus.MOVING:
