@@ -19,18 +19,16 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
-from executive.params import param
+from executive.params import StrictModel, param
 
 NAME_PATTERN = r"^[a-z][a-z0-9_]*$"
 """State names, outcome names, skill names and blackboard keys: lower snake case."""
 
 
-class Strict(BaseModel):
-    """Unknown keys refused, no silent type coercion, no NaN/inf."""
-
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+Strict = StrictModel
+"""Unknown keys refused, no silent type coercion, no NaN/inf (:data:`executive.params.STRICT_CONFIG`)."""
 
 
 class WorkspaceSpec(Strict):

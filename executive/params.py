@@ -1,30 +1,102 @@
 """Helpers to declare skill parameters with units, and to describe them.
 
-Declare a parameter with :func:`param` inside a :class:`executive.skill.SkillParams` model::
+Quantities that reach the robot have one type each, with one range and one unit, shared by
+every skill (the mission's ``limits`` then narrow them at load time)::
 
     class Params(SkillParams):
-        speed_mps: float = param(0.05, unit="m/s", gt=0, le=0.25, doc="approach speed")
+        speed_mps: SpeedMps = param(0.05, doc="approach speed")
+        force_threshold_n: ForceN = param(5.0, doc="contact when |F| passes this")
+        offset_m: Vec3M = param((0.0, 0.0, 0.01), doc="offset in the tool frame")
+
+Other parameters use :func:`param` with their own unit and bounds::
+
+    settle_ticks: int = param(3, ge=0, le=100, doc="ticks to wait after each step")
+
+A skill that needs a tighter range than the shared one narrows it with ``Annotated``:
+``Annotated[SpeedMps, Field(le=0.05)]`` (a ``param(le=...)`` on a shared type would be
+overridden by the type's own bound).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, get_args
 
-from pydantic import AfterValidator, BaseModel, Field, ValidationInfo
+import math
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
 _MISSING: Any = PydanticUndefined
 
+STRICT_CONFIG = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
+"""The one validation policy of mission data: unknown keys refused, no silent type coercion
+(validated from JSON, so an integer is a valid float but a string is never a number), no NaN or
+infinity, values frozen."""
+
+
+class StrictModel(BaseModel):
+    """Base of every model that validates mission data (sections, skill params, backend
+    settings): see :data:`STRICT_CONFIG`."""
+
+    model_config = STRICT_CONFIG
+
 
 def param(default: Any = _MISSING, *, unit: str = "", doc: str = "", **constraints: Any) -> Any:
     """A pydantic ``Field`` carrying a unit (``"N"``, ``"m/s"``, ``"s"``; ``""`` when unitless)
     and a description. ``constraints`` are pydantic's (``gt``, ``ge``, ``lt``, ``le``,
-    ``min_length``, ...). Omit ``default`` for a required parameter."""
-    extra = {"unit": unit} if unit else None
-    return Field(default, description=doc or None, json_schema_extra=extra, **constraints)
+    ``min_length``, ...). Omit ``default`` for a required parameter. With a shared type
+    (:data:`SpeedMps`, ...) leave ``unit`` and the bounds out: the type carries them."""
+    if unit:
+        constraints["json_schema_extra"] = {"unit": unit}
+    return Field(default, description=doc or None, **constraints)
+
+
+def _unit(unit: str, **bounds: float) -> Any:
+    return Field(json_schema_extra={"unit": unit}, **bounds)
+
+
+SpeedMps = Annotated[float, _unit("m/s", gt=0, le=1.0)]
+"""A commanded TCP speed, m/s, in (0, 1]; at load also at most ``limits.max_tcp_speed_mps``."""
+AccelMps2 = Annotated[float, _unit("m/s^2", gt=0, le=10.0)]
+"""A commanded TCP acceleration, m/s^2, in (0, 10]; at load at most ``limits.max_tcp_accel_mps2``."""
+AngularSpeedRadps = Annotated[float, _unit("rad/s", gt=0, le=3.2)]
+"""A commanded TCP angular speed, rad/s, in (0, 3.2]."""
+JointSpeedRadps = Annotated[float, _unit("rad/s", gt=0, le=3.2)]
+"""A commanded joint speed, rad/s, in (0, 3.2]; at load at most ``limits.max_joint_speed_radps``."""
+JointAccelRadps2 = Annotated[float, _unit("rad/s^2", gt=0, le=40.0)]
+"""A commanded joint acceleration, rad/s^2, in (0, 40]."""
+ForceN = Annotated[float, _unit("N", gt=0, le=1000.0)]
+"""A force threshold or limit, N, in (0, 1000]; at load below ``limits.max_force_n``."""
+TorqueNm = Annotated[float, _unit("N m", gt=0, le=100.0)]
+"""A torque threshold or limit, N m, in (0, 100]; at load below ``limits.max_torque_nm``."""
+DistanceM = Annotated[float, _unit("m", ge=0, le=2.0)]
+"""A distance or length, m, in [0, 2]."""
+OffsetM = Annotated[float, _unit("m", ge=-2.0, le=2.0)]
+"""A signed coordinate or offset, m, in [-2, 2]."""
+DurationS = Annotated[float, _unit("s", ge=0, le=86400.0)]
+"""A duration, s, in [0, 86400]."""
+AngleRad = Annotated[float, _unit("rad", ge=-2 * math.pi, le=2 * math.pi)]
+"""An angle, rad, in [-2 pi, 2 pi]."""
+AngleDeg = Annotated[float, _unit("deg", ge=-360.0, le=360.0)]
+"""An angle, degrees, in [-360, 360]."""
+Vec3M = tuple[OffsetM, OffsetM, OffsetM]
+"""A 3-vector of offsets or a position, m."""
+JointsRad = tuple[AngleRad, AngleRad, AngleRad, AngleRad, AngleRad, AngleRad]
+"""Six joint angles (shoulder pan ... wrist 3), rad."""
+
+
+def _unit_vector(value: tuple[float, float, float]) -> tuple[float, float, float]:
+    norm = math.sqrt(sum(v * v for v in value))
+    if abs(norm - 1.0) > 1e-3:
+        raise ValueError(f"expected a unit vector (length 1), found length {norm:.4g}")
+    return value
+
+
+UnitVec3 = Annotated[tuple[float, float, float], AfterValidator(_unit_vector)]
+"""A direction: three numbers of length 1 (within 1e-3)."""
 
 
 def _existing_file(value: str, info: ValidationInfo) -> str:
@@ -76,10 +148,26 @@ def _constraints(info: FieldInfo) -> str:
     return ", ".join(parts)
 
 
+def _unit_in(annotation: Any) -> str:
+    """The unit carried by a shared type inside ``annotation`` (``ForceN | None``,
+    ``tuple[OffsetM, ...]``), or ``""``."""
+    for meta in getattr(annotation, "__metadata__", ()):
+        extra = getattr(meta, "json_schema_extra", None)
+        if isinstance(extra, dict) and "unit" in extra:
+            return str(extra["unit"])
+    for arg in get_args(annotation):
+        unit = _unit_in(arg)
+        if unit:
+            return unit
+    return ""
+
+
 def unit_of(info: FieldInfo) -> str:
-    """The unit recorded by :func:`param`, or ``""``."""
+    """The unit of a field: from :func:`param` or from its shared type, else ``""``."""
     extra = info.json_schema_extra
-    return str(extra.get("unit", "")) if isinstance(extra, dict) else ""
+    if isinstance(extra, dict) and "unit" in extra:
+        return str(extra["unit"])
+    return _unit_in(info.annotation)
 
 
 def describe_params(model: type[BaseModel]) -> list[ParamInfo]:

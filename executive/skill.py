@@ -20,7 +20,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Final, Generic, TypeVar
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel
+
+from executive.params import StrictModel
 
 if TYPE_CHECKING:
     from executive.blackboard import BlackboardView
@@ -55,16 +57,13 @@ class Done:
 Status = _Running | Done
 
 
-class NoParams(BaseModel):
+class SkillParams(StrictModel):
+    """Base for skill parameter models: unknown keys refused, no silent type coercion, no NaN
+    or infinity (:data:`executive.params.STRICT_CONFIG`)."""
+
+
+class NoParams(SkillParams):
     """Parameters of a skill that takes none."""
-
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-
-
-class SkillParams(BaseModel):
-    """Base for skill parameter models: unknown keys refused, no silent type coercion."""
-
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
 
 
 @dataclass

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from executive.params import param
+from executive.params import ForceN, TorqueNm, param
 from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
 from skills.common import force_norm, stop_if_moving
 
@@ -29,7 +29,7 @@ class Wait(Skill[WaitParams]):
 
 class HoldParams(SkillParams):
     duration_s: float = param(2.0, unit="s", ge=0, le=86400, doc="how long to hold")
-    max_force_n: float = param(60.0, unit="N", gt=0, le=500, doc="|F| that ends the hold")
+    max_force_n: ForceN = param(60.0, doc="|F| that ends the hold")
 
 
 class Hold(Skill[HoldParams]):
@@ -55,8 +55,8 @@ class Hold(Skill[HoldParams]):
 
 
 class WatchdogParams(SkillParams):
-    max_force_n: float = param(80.0, unit="N", gt=0, le=1000, doc="|F| limit")
-    max_torque_nm: float = param(8.0, unit="N m", gt=0, le=100, doc="|M| limit")
+    max_force_n: ForceN = param(80.0, doc="|F| limit")
+    max_torque_nm: TorqueNm = param(8.0, doc="|M| limit")
     hold_ticks: int = param(2, ge=1, le=1000, doc="consecutive ticks above a limit before tripping")
 
 

@@ -8,7 +8,7 @@ import numpy as np
 from pydantic import model_validator
 from scipy.spatial.transform import Rotation
 
-from executive.params import param
+from executive.params import AccelMps2, ForceN, JointAccelRadps2, JointSpeedRadps, SpeedMps, param
 from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus, StopCause
 from skills.common import Vec3, Vec6, force_norm, motion_done, stop_if_moving
@@ -29,8 +29,8 @@ class MotionSkill(Skill):  # type: ignore[type-arg]
 
 class MoveJointsParams(SkillParams):
     q_rad: Vec6 = param(unit="rad", doc="target joint angles (shoulder pan ... wrist 3)")
-    speed_radps: float = param(0.5, unit="rad/s", gt=0, le=3.14, doc="joint speed")
-    accel_radps2: float = param(1.0, unit="rad/s^2", gt=0, le=20, doc="joint acceleration")
+    speed_radps: JointSpeedRadps = param(0.5, doc="joint speed")
+    accel_radps2: JointAccelRadps2 = param(1.0, doc="joint acceleration")
 
 
 class MoveJoints(MotionSkill):
@@ -53,8 +53,8 @@ class MoveToPoseParams(SkillParams):
     rotvec_rad: Vec3 | None = param(None, unit="rad", doc="target TCP orientation (rotation vector) in base")
     pose_key: str | None = param(None, doc="blackboard key holding the target pose (4x4, base)")
     offset_m: Vec3 = param((0.0, 0.0, 0.0), unit="m", doc="offset applied in the target frame")
-    speed_mps: float = param(0.1, unit="m/s", gt=0, le=1.0, doc="TCP speed")
-    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=10, doc="TCP acceleration")
+    speed_mps: SpeedMps = param(0.1, doc="TCP speed")
+    accel_mps2: AccelMps2 = param(0.5, doc="TCP acceleration")
 
     @model_validator(mode="after")
     def _one_source(self) -> MoveToPoseParams:
@@ -101,9 +101,9 @@ class MoveToPose(MotionSkill):
 class MoveRelativeParams(SkillParams):
     offset_m: Vec3 = param(unit="m", doc="translation to add")
     frame: Literal["tcp", "base"] = param("tcp", doc="frame the offset is expressed in")
-    speed_mps: float = param(0.05, unit="m/s", gt=0, le=1.0, doc="TCP speed")
-    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=10, doc="TCP acceleration")
-    stop_on_force_n: float | None = param(None, unit="N", gt=0, le=500,
+    speed_mps: SpeedMps = param(0.05, doc="TCP speed")
+    accel_mps2: AccelMps2 = param(0.5, doc="TCP acceleration")
+    stop_on_force_n: ForceN | None = param(None,
                                           doc="end with 'contact' when |F| exceeds this (guarded move)")
 
 

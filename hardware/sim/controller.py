@@ -123,7 +123,8 @@ class SimRobot(EngineRobot):
         return RobotState(time_s=self.time_s, q_rad=self._q.copy(), qd_radps=self._qd.copy(),
                           tcp2base=tcp, tcp_twist_base=twist,
                           wrench_tcp=self._wrench_raw - self._wrench_offset, motion=e.status,
-                          protective_stop=e.protective_stop_latched)
+                          protective_stop=e.protective_stop_latched,
+                          stop_cause=e.stop_cause, stop_reason=e.stop_reason or "")
 
     def capture(self) -> CameraFrame:
         return self._capture_fn()

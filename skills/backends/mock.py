@@ -6,27 +6,28 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from executive import telemetry as tm
 from executive.mission import LimitsSpec
+from executive.params import JointsRad, StrictModel, UnitVec3, Vec3M
 from hardware.mock import DEFAULT_HOME_Q_RAD, MockRobot, VirtualWall
 from hardware.transforms import translation
 from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
 
 
-class WallSettings(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-    point_m: tuple[float, float, float] = Field(description="a point of the wall in base (m)")
-    normal: tuple[float, float, float] = Field(description="unit normal toward the free side")
+class WallSettings(StrictModel):
+    """A virtual wall: a plane that pushes back on the TCP with a linear spring."""
+
+    point_m: Vec3M = Field(description="a point of the wall in base (m)")
+    normal: UnitVec3 = Field(description="unit normal toward the free side")
     stiffness_npm: float = Field(20000.0, gt=0, description="spring rate (N/m)")
 
 
-class MockSettings(BaseModel):
+class MockSettings(StrictModel):
     """Settings of the kinematic mock robot (``robot.settings.mock``)."""
 
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-    home_q_rad: tuple[float, float, float, float, float, float] = Field(
+    home_q_rad: JointsRad = Field(
         DEFAULT_HOME_Q_RAD, description="initial joint angles (rad)")
     tcp_offset_m: float = Field(0.2, ge=0, le=0.5, description="TCP distance along flange z (m)")
     force_noise_n: float = Field(0.0, ge=0, le=10, description="std of the force noise (N)")

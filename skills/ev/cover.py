@@ -12,7 +12,7 @@ from typing import Literal
 
 import numpy as np
 
-from executive.params import param
+from executive.params import AccelMps2, ForceN, SpeedMps, param
 from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus, StopCause
 from hardware.transforms import translation
@@ -33,8 +33,8 @@ class ApproachParams(SkillParams):
     point_m: tuple[float, float] = param((0.0, 0.025), unit="m", doc="x, y of the touch point in the port frame")
     cover_face_z_m: float = param(-0.0045, unit="m", ge=-0.1, le=0.0, doc="cover face along the port axis")
     standoff_m: float = param(0.2, unit="m", ge=0.005, le=0.5, doc="distance in front of the cover face")
-    speed_mps: float = param(0.1, unit="m/s", gt=0, le=1.0, doc="TCP speed")
-    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="TCP acceleration")
+    speed_mps: SpeedMps = param(0.1, doc="TCP speed")
+    accel_mps2: AccelMps2 = param(0.5, doc="TCP acceleration")
 
 
 class Approach(MotionSkill):
@@ -57,16 +57,16 @@ class Approach(MotionSkill):
 
 class TouchParams(SkillParams):
     cover_face_z_m: float = param(-0.0045, unit="m", ge=-0.1, le=0.0, doc="expected cover face along the port axis")
-    force_threshold_n: float = param(5.0, unit="N", gt=0, le=50, doc="contact when |F| passes this")
-    fast_speed_mps: float = param(0.05, unit="m/s", gt=0, le=0.25, doc="speed until slow_zone_m before the face")
-    contact_speed_mps: float = param(0.02, unit="m/s", gt=0, le=0.05, doc="speed near the face")
+    force_threshold_n: ForceN = param(5.0, doc="contact when |F| passes this")
+    fast_speed_mps: SpeedMps = param(0.05, doc="speed until slow_zone_m before the face")
+    contact_speed_mps: SpeedMps = param(0.02, doc="speed near the face")
     slow_zone_m: float = param(0.01, unit="m", ge=0, le=0.1, doc="slow down this far before the expected face")
     overshoot_m: float = param(0.006, unit="m", gt=0, le=0.05, doc="'no_contact' this far past the expected face")
     compression_m: float = param(0.0004, unit="m", ge=0, le=0.005,
                                  doc="how far the TCP stops past the face at the threshold (mount compliance)")
     correct_depth: bool = param(True, doc="shift port2base along its axis so the face is where it was touched")
     max_correction_m: float = param(0.005, unit="m", gt=0, le=0.05, doc="larger depth errors are 'no_contact'")
-    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="TCP acceleration")
+    accel_mps2: AccelMps2 = param(0.5, doc="TCP acceleration")
 
 
 class TouchCover(Skill[TouchParams]):
@@ -144,19 +144,19 @@ class _Phase(Enum):
 class SlideParams(SkillParams):
     cover_face_z_m: float = param(-0.0045, unit="m", ge=-0.1, le=0.0, doc="cover face along the port axis")
     press_m: float = param(0.0004, unit="m", ge=0, le=0.005, doc="extra push after contact, keeps light contact")
-    press_speed_mps: float = param(0.005, unit="m/s", gt=0, le=0.05, doc="speed of the press")
+    press_speed_mps: SpeedMps = param(0.005, doc="speed of the press")
     slide_m: float = param(0.04, unit="m", gt=0, le=0.2, doc="sideways travel (port x)")
     direction: Literal["right", "left"] = param("right", doc="slide to the right (+x port) or to the left")
-    slide_speed_mps: float = param(0.02, unit="m/s", gt=0, le=0.1, doc="slide speed")
+    slide_speed_mps: SpeedMps = param(0.02, doc="slide speed")
     back_off_m: float = param(0.05, unit="m", gt=0, le=0.3, doc="retreat along the axis after the slide")
     probe_point_m: tuple[float, float] = param((0.0, -0.02), unit="m",
                                                doc="a point (port x, y) the closed cover hides and the open one leaves free")
     probe_depth_m: float = param(0.0015, unit="m", gt=0, le=0.004,
                                  doc="probe this far past the closed cover face (stays in front of the housing)")
-    probe_force_n: float = param(4.0, unit="N", gt=0, le=50, doc="contact at the probe means the cover is shut")
-    speed_mps: float = param(0.05, unit="m/s", gt=0, le=0.25, doc="speed of the other moves")
-    slide_accel_mps2: float = param(0.2, unit="m/s^2", gt=0, le=5, doc="acceleration of the press and the slide")
-    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="acceleration of the other moves")
+    probe_force_n: ForceN = param(4.0, doc="contact at the probe means the cover is shut")
+    speed_mps: SpeedMps = param(0.05, doc="speed of the other moves")
+    slide_accel_mps2: AccelMps2 = param(0.2, doc="acceleration of the press and the slide")
+    accel_mps2: AccelMps2 = param(0.5, doc="acceleration of the other moves")
 
 
 class LSlide(Skill[SlideParams]):

@@ -16,7 +16,7 @@ import numpy as np
 from executive import telemetry as tm
 from pydantic import AfterValidator
 
-from executive.params import MissionFile, param
+from executive.params import AccelMps2, ForceN, MissionFile, SpeedMps, param
 from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
 from perception.contact import ADVANCE, ContactClassifier, load_contact_model, wrench_features
@@ -57,8 +57,8 @@ class AlignParams(SkillParams):
     pre_insert_m: float = param(0.03, unit="m", gt=0, le=0.3, doc="stop this far in front of the socket opening")
     offset_m: tuple[float, float] = param((0.0, 0.0), unit="m",
                                           doc="deliberate lateral error (port x, y), for tests and experiments")
-    speed_mps: float = param(0.05, unit="m/s", gt=0, le=0.25, doc="TCP speed")
-    accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="TCP acceleration")
+    speed_mps: SpeedMps = param(0.05, doc="TCP speed")
+    accel_mps2: AccelMps2 = param(0.5, doc="TCP acceleration")
 
 
 class Align(MotionSkill):
@@ -85,17 +85,17 @@ class InsertParams(SkillParams):
     free_step_m: float = param(0.003, unit="m", gt=0, le=0.02, doc="step length before the contact zone")
     contact_zone_m: float = param(0.004, unit="m", ge=0, le=0.05, doc="small steps from this far before the opening")
     step_m: float = param(0.001, unit="m", gt=0, le=0.01, doc="step length in contact")
-    step_speed_mps: float = param(0.02, unit="m/s", gt=0, le=0.1, doc="speed of a step")
-    step_accel_mps2: float = param(0.5, unit="m/s^2", gt=0, le=5, doc="acceleration of a step")
+    step_speed_mps: SpeedMps = param(0.02, doc="speed of a step")
+    step_accel_mps2: AccelMps2 = param(0.5, doc="acceleration of a step")
     settle_ticks: int = param(3, ge=0, le=100, doc="ticks to wait after a step before reading the wrench")
     average_ticks: int = param(3, ge=1, le=100, doc="wrench readings averaged per decision")
     correction_m: float = param(0.0002, unit="m", gt=0, le=0.005, doc="the minimum lateral correction step")
-    contact_force_n: float = param(2.0, unit="N", gt=0, le=50, doc="below this |F| there is no contact: advance")
-    max_axial_force_n: float = param(25.0, unit="N", gt=0, le=200, doc="push above this counts as blocked")
+    contact_force_n: ForceN = param(2.0, doc="below this |F| there is no contact: advance")
+    max_axial_force_n: ForceN = param(25.0, doc="push above this counts as blocked")
     relieve_m: float = param(0.0005, unit="m", ge=0, le=0.005, doc="back off along the axis when blocked")
     max_corrections: int = param(25, ge=1, le=1000, doc="'jammed' after this many corrections without progress")
     progress_m: float = param(0.0005, unit="m", gt=0, le=0.01, doc="depth gain that counts as progress")
-    max_force_n: float = param(80.0, unit="N", gt=0, le=300, doc="'force_limit' above this |F|")
+    max_force_n: ForceN = param(80.0, doc="'force_limit' above this |F|")
 
 
 class _Phase(Enum):

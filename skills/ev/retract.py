@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from executive.params import param
+from executive.params import AccelMps2, SpeedMps, param
 from executive.skill import RUNNING, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
 from hardware.transforms import translation
@@ -11,8 +11,8 @@ from skills.common import motion_done, stop_if_moving
 
 class RetractParams(SkillParams):
     distance_m: float = param(0.08, unit="m", gt=0, le=0.5, doc="how far to withdraw along the tool axis")
-    speed_mps: float = param(0.03, unit="m/s", gt=0, le=0.25, doc="TCP speed")
-    accel_mps2: float = param(0.3, unit="m/s^2", gt=0, le=5, doc="TCP acceleration")
+    speed_mps: SpeedMps = param(0.03, doc="TCP speed")
+    accel_mps2: AccelMps2 = param(0.3, doc="TCP acceleration")
     reset_wait_s: float = param(0.5, unit="s", ge=0, le=10, doc="wait before clearing a protective stop")
 
 

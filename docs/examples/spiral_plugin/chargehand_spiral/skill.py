@@ -11,15 +11,15 @@ import math
 
 import numpy as np
 
-from executive.params import param
+from executive.params import ForceN, SpeedMps, param
 from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
 
 
 class SpiralParams(SkillParams):
-    push_force_n: float = param(5.0, unit="N", gt=0, le=30, doc="contact force held along the tool axis")
+    push_force_n: ForceN = param(5.0, doc="contact force held along the tool axis")
     admittance_mpsn: float = param(0.002, unit="m/s/N", gt=0, le=0.05, doc="axial speed per N of force error")
     pitch_m: float = param(0.001, unit="m", gt=0, le=0.01, doc="distance between spiral turns")
-    speed_mps: float = param(0.005, unit="m/s", gt=0, le=0.05, doc="speed along the spiral")
+    speed_mps: SpeedMps = param(0.005, doc="speed along the spiral")
     max_radius_m: float = param(0.004, unit="m", gt=0, le=0.05, doc="give up beyond this radius")
     drop_m: float = param(0.002, unit="m", gt=0, le=0.05, doc="advance along the axis that means 'in the hole'")
 
