@@ -127,6 +127,20 @@ class MotionEngine:
                          accel_mps2 / self._lin_per_rad_m)
         self._start(_Segment("velocity", self.time_s, ramp=ramp), stop_on_force_n)
 
+    def servo(self, q_rad: FloatArray) -> None:
+        """Take one streamed joint setpoint (a controller's ``servoj``): the running motion is
+        replaced and the setpoint jumps to ``q_rad`` (6,), rad; the caller bounds the step.
+        Status MOVING until the next command or ``stop()`` (which then holds at once)."""
+        self._refuse_if_latched()
+        lim.check_joint_target(q_rad, self.kin.q_min_rad, self.kin.q_max_rad)
+        self._seg = None
+        self.hold_at(q_rad)
+        self.twist_cmd = np.zeros(6)
+        self.guard_force_n = None
+        self.stop_reason = None
+        self.stop_cause = None
+        self.status = MotionStatus.MOVING
+
     def stop(self, decel_mps2: float | None = None) -> None:
         """Brake the running motion along its path; STOPPED once at rest. Idempotent.
 
