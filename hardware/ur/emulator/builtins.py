@@ -11,9 +11,11 @@ admittance on the measured wrench (velocity along the compliant axes); commands 
 
 from __future__ import annotations
 
+import collections
 import math
 import socket
 import threading
+import time
 from collections.abc import Generator
 from typing import TYPE_CHECKING, Any
 
@@ -38,6 +40,7 @@ class _Socket:
     def __init__(self) -> None:
         self.sock: socket.socket | None = None
         self.buf = bytearray()
+        self.arrivals: collections.deque[tuple[float, bytes]] = collections.deque()
         self.lock = threading.Lock()
         self.closed = False
         self.connect_result: bool | None = None
@@ -63,10 +66,14 @@ class _Socket:
                 self.closed = True
                 break
             with self.lock:
-                self.buf += data
+                self.arrivals.append((time.monotonic(), data))
 
-    def take(self, n: int) -> bytes | None:
+    def take(self, n: int, latency_s: float = 0.0) -> bytes | None:
+        """``n`` bytes that arrived at least ``latency_s`` ago, or None."""
         with self.lock:
+            due = time.monotonic() - latency_s
+            while self.arrivals and self.arrivals[0][0] <= due:
+                self.buf += self.arrivals.popleft()[1]
             if len(self.buf) < n:
                 return None
             out = bytes(self.buf[:n])
@@ -106,6 +113,7 @@ class RobotBuiltins:
         self.force_mode: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self.freedrive = False
         self.speed_twist = np.zeros(6)
+        self.latency_s = 0.0
         self.table: dict[str, Builtin] = {
             "movej": Builtin(self.movej, (("q", R), ("a", 1.4), ("v", 1.05), ("t", 0), ("r", 0)), True),
             "movel": Builtin(self.movel, (("pose", R), ("a", 1.2), ("v", 0.25), ("t", 0), ("r", 0)), True),
@@ -299,10 +307,10 @@ class RobotBuiltins:
             raise ScriptRuntimeError(f"socket_read_binary_integer: no socket '{name}' or bad count {number}")
         waited = 0.0
         while True:
-            data = sock.take(4 * n)
+            data = sock.take(4 * n, self.latency_s)
             if data is not None:
                 return [n, *(int.from_bytes(data[i:i + 4], "big", signed=True) for i in range(0, 4 * n, 4))]
-            if sock.closed or (timeout > 0 and waited >= timeout - 1e-9):
+            if (sock.closed and not sock.arrivals) or (timeout > 0 and waited >= timeout - 1e-9):
                 return [0]
             yield
             waited += self.ctl.period_s
