@@ -45,9 +45,9 @@ class _Socket:
         self.closed = False
         self.connect_result: bool | None = None
 
-    def connect(self, host: str, port: int) -> None:
+    def connect(self, host: str, port: int, source: str) -> None:
         try:
-            self.sock = socket.create_connection((host, port), timeout=2.0)
+            self.sock = socket.create_connection((host, port), timeout=2.0, source_address=(source, 0))
             self.sock.settimeout(0.5)
             self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             self.connect_result = True
@@ -294,7 +294,7 @@ class RobotBuiltins:
             old.close()
         sock = _Socket()
         self.sockets[str(name)] = sock
-        threading.Thread(target=sock.connect, args=(str(address), int(port)), daemon=True,
+        threading.Thread(target=sock.connect, args=(str(address), int(port), self.ctl.host), daemon=True,
                          name=f"urscript-socket-{name}").start()
         while sock.connect_result is None:
             yield
@@ -305,15 +305,16 @@ class RobotBuiltins:
         n = int(number)
         if sock is None or not 1 <= n <= 30:
             raise ScriptRuntimeError(f"socket_read_binary_integer: no socket '{name}' or bad count {number}")
-        waited = 0.0
+        # the timeout runs on the wall clock, as on a controller (whose cycles are wall-clock periods);
+        # when this emulator catches up after a late cycle its cycles run faster than that
+        started = time.monotonic()
         while True:
             data = sock.take(4 * n, self.latency_s)
             if data is not None:
                 return [n, *(int.from_bytes(data[i:i + 4], "big", signed=True) for i in range(0, 4 * n, 4))]
-            if (sock.closed and not sock.arrivals) or (timeout > 0 and waited >= timeout - 1e-9):
+            if (sock.closed and not sock.arrivals) or (timeout > 0 and time.monotonic() - started >= timeout):
                 return [0]
             yield
-            waited += self.ctl.period_s
 
     def socket_close(self, name: str) -> None:
         sock = self.sockets.pop(str(name), None)

@@ -79,7 +79,9 @@ class _Frames:
 
 def _main(cfg_json: str, seed: int, host: str, port: int, fps: float, shared: Any, port_out: Any,
           ready: Any, parent_pid: int) -> None:
-    os.nice(10)  # the physics loop of the emulator must keep wall-clock pace, not the renderer
+    from hardware.ur.realtime import make_current_thread_normal
+
+    make_current_thread_normal(nice=10)  # the physics loop must keep wall-clock pace, not the renderer
     import cv2
     import numpy as np
     import pybullet as p

@@ -11,6 +11,7 @@ import json
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +55,10 @@ class UrEmulatorCommand:
         parser.add_argument("--no-camera", action="store_true", help="no camera process")
         parser.add_argument("--camera-fps", type=float, default=10.0, help="camera frame rate (default 10)")
         parser.add_argument("--duration-s", type=float, help="stop after this many seconds")
+        parser.add_argument("--verbose", action="store_true", help="print the controller's log (textmsg, "
+                            "compile and runtime errors, program start/stop, safety events)")
+        parser.add_argument("--rt-priority", type=int, default=20, help="SCHED_FIFO priority of the emulator's "
+                            "threads, 0 for normal scheduling (default 20; needs root or CAP_SYS_NICE)")
 
     def run(self, args: argparse.Namespace) -> int:
         try:
@@ -63,13 +68,18 @@ class UrEmulatorCommand:
             print(f"chargehand ur-emulator: {exc}", file=sys.stderr)
             return EXIT_INVALID
         from hardware.ur.emulator.server import Emulator, Ports
+        from hardware.ur.realtime import make_current_thread_realtime
+
+        # every thread of the emulator inherits this: none can hold the GIL while a busy machine
+        # preempts it (the loop would wait for it: priority inversion)
+        scheduling = make_current_thread_realtime(args.rt_priority)
 
         ports = Ports.ephemeral() if args.ephemeral_ports else Ports()
         if args.rtde_port is not None:
             ports.rtde = args.rtde_port
         try:
             emu = Emulator(settings, host=args.host, ports=ports, camera=not args.no_camera,
-                           camera_fps=args.camera_fps)
+                           camera_fps=args.camera_fps, rt_priority=args.rt_priority)
         except OSError as exc:
             print(f"chargehand ur-emulator: cannot listen on {args.host}: {exc}", file=sys.stderr)
             return 4
@@ -87,9 +97,17 @@ class UrEmulatorCommand:
         camera = f"; camera http://{args.host}:{emu.ports.camera}/wrist.mjpg" if emu.camera else ""
         print(f"ur-emulator: listening on {args.host}: rtde {emu.ports.rtde}, dashboard {emu.ports.dashboard}, "
               f"scripts {emu.ports.primary}/{emu.ports.secondary}/{emu.ports.realtime}, control "
-              f"http://{args.host}:{emu.ports.control}{camera}", flush=True)
+              f"http://{args.host}:{emu.ports.control}{camera}; {scheduling}", flush=True)
         try:
-            done.wait(args.duration_s)
+            end = None if args.duration_s is None else time.monotonic() + args.duration_s
+            seq = 0
+            while not done.wait(0.1):
+                if args.verbose:
+                    seq, messages = emu.ctl.messages_since(seq)
+                    for m in messages:
+                        print(f"[{m.time_s:9.3f} s] {m.source}: {m.text}", flush=True)
+                if end is not None and time.monotonic() >= end:
+                    break
         finally:
             status = emu.status()
             emu.stop()

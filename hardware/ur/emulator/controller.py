@@ -115,6 +115,7 @@ class EmulatedController:
         self.robot = self.cell.robot
         self.engine = self.robot.engine
         self.lock = threading.RLock()
+        self.host = "127.0.0.1"  # the controller's own address (its script sockets connect from it)
         self.powered = s.start_state in ("idle", "running")
         self.brakes_released = s.start_state == "running"
         self.remote_control = s.remote_control
@@ -138,7 +139,8 @@ class EmulatedController:
         self._cell_flange2tcp = np.linalg.inv(self.cell.kinematics.tcp2flange)
         self._state = self.robot.state()
         self.builtins = RobotBuiltins(self)
-        self._pending_programs: collections.deque[tuple[str, str]] = collections.deque()
+        self._pending_programs: collections.deque[tuple[Interpreter, str]] = collections.deque()
+        compile_program("sync()\n", frozenset(self.builtins.table))  # builds the parser once
         self._messages: collections.deque[Message] = collections.deque(maxlen=500)
         self._message_seq = 0
         self._cmd_prev = self.engine.q_cmd.copy()
@@ -146,8 +148,15 @@ class EmulatedController:
 
     # ------------------------------------------------------------------ thread-safe API
     def submit_program(self, text: str, source: str = "30002") -> None:
-        """Queue a URScript program (from 30001/30002/30003); compiled at the next cycle."""
-        self._pending_programs.append((text, source))
+        """Compile a URScript program (from 30001/30002/30003) in the caller's thread and queue
+        it to start at the next cycle; a compile error is logged and nothing starts."""
+        try:
+            program = compile_program(text, frozenset(self.builtins.table))
+            interp = Interpreter(program, self.builtins.table, self.builtins.thread_ended)
+        except ScriptCompileError as exc:
+            self.log(f"{exc} (program not started)", level=1, source="Compiler")
+            return
+        self._pending_programs.append((interp, source))
 
     def snapshot(self) -> Snapshot:
         return self.snapshot_
@@ -270,13 +279,8 @@ class EmulatedController:
             self.time_s = self.cycle_count * self.period_s
             self.snapshot_ = self._make_snapshot()
 
-    def _start_program(self, text: str, source: str) -> None:
-        try:
-            program = compile_program(text, frozenset(self.builtins.table))
-            interp = Interpreter(program, self.builtins.table, self.builtins.thread_ended)
-        except ScriptCompileError as exc:
-            self.log(f"{exc} (program not started)", level=1, source="Compiler")
-            return
+    def _start_program(self, interp: Interpreter, source: str) -> None:
+        program = interp.program
         why = self._not_ready()
         if why:
             self.log(f"cannot start program '{program.name}': {why}", level=1, source="Program")

@@ -85,8 +85,9 @@ class ScriptServers:
 
     def publish(self, snap: Snapshot, latency_s: float = 0.0) -> None:
         """Realtime packet every cycle; robot state at 10 Hz and new messages on 30001/30002."""
-        packet = realtime_packet(snap)
-        for c in self.realtime.live_clients():
+        realtime = self.realtime.live_clients()
+        packet = realtime_packet(snap) if realtime else b""
+        for c in realtime:
             c.latency_s = latency_s
             c.flush_delayed()
             c.send(packet)

@@ -10,6 +10,7 @@ in its own process (:mod:`hardware.ur.emulator.camera_server`).
 
 from __future__ import annotations
 
+import collections
 import json
 import threading
 import time
@@ -48,16 +49,22 @@ class Emulator:
     """A UR controller emulator on ``host``. ``start()`` returns once every port listens."""
 
     def __init__(self, settings: ControllerSettings | None = None, host: str = "127.0.0.1",
-                 ports: Ports | None = None, camera: bool = True, camera_fps: float = 10.0) -> None:
+                 ports: Ports | None = None, camera: bool = True, camera_fps: float = 10.0,
+                 rt_priority: int = 20) -> None:
         self.host = host
+        self.rt_priority = rt_priority
+        self.scheduling = ""
         want = ports or Ports()
         self.ctl = EmulatedController(settings)
+        self.ctl.host = host
         self.rtde = RtdeServer(self.ctl, host, want.rtde)
         self.dashboard = DashboardServer(self.ctl, host, want.dashboard)
         self.scripts = ScriptServers(self.ctl, host, (want.primary, want.secondary, want.realtime))
         self.faults = Faults(self)
         self.latency_s = 0.0
         self.overruns = 0
+        self.max_late_s = 0.0
+        self.work_s: collections.deque[tuple[float, float]] = collections.deque(maxlen=5000)
         self.late_cycles = 0
         self._stop = threading.Event()
         self._loop_thread = threading.Thread(target=self._loop, name="ur-emulator-loop", daemon=True)
@@ -74,6 +81,9 @@ class Emulator:
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> Emulator:
+        from hardware.ur.realtime import quiet_garbage_collector
+
+        quiet_garbage_collector()
         for server in (self.rtde, self.dashboard, self.scripts):
             server.start()
         if self.camera is not None:
@@ -110,18 +120,27 @@ class Emulator:
 
     def status(self) -> dict[str, Any]:
         ctl = self.ctl
-        return {"time_s": round(ctl.time_s, 4), "cycles": ctl.cycle_count, "overruns": self.overruns,
-                "late_cycles": self.late_cycles, "program": ctl.program_name, "running": ctl.program_running,
+        work = list(self.work_s)
+        cyc = sorted(w[0] for w in work) or [0.0]
+        pub = sorted(w[1] for w in work) or [0.0]
+        return {"cycle_ms_p50": round(cyc[len(cyc) // 2] * 1e3, 3), "cycle_ms_p99": round(cyc[int(len(cyc) * 0.99)] * 1e3, 3),
+                "cycle_ms_max": round(cyc[-1] * 1e3, 3), "publish_ms_p50": round(pub[len(pub) // 2] * 1e3, 3),
+                "publish_ms_max": round(pub[-1] * 1e3, 3), "time_s": round(ctl.time_s, 4), "cycles": ctl.cycle_count, "overruns": self.overruns,
+                "late_cycles": self.late_cycles, "max_late_ms": round(self.max_late_s * 1e3, 1), "scheduling": self.scheduling, "program": ctl.program_name, "running": ctl.program_running,
                 "robot_mode": ctl.robot_mode, "safety_mode": ctl.safety_mode, "ports": vars(self.ports),
                 "faults": list(self.faults.history),
                 "rtde_clients": len(self.rtde.sessions)}
 
     # ------------------------------------------------------------------ the loop
     def _loop(self) -> None:
+        from hardware.ur.realtime import make_current_thread_realtime
+
+        self.scheduling = make_current_thread_realtime(self.rt_priority)
         period = self.ctl.period_s
         deadline = time.monotonic()
         while not self._stop.is_set():
             now = time.monotonic()
+            self.max_late_s = max(self.max_late_s, now - deadline)
             if now < deadline:
                 time.sleep(deadline - now)
             elif now - deadline > MAX_CATCH_UP * period:
@@ -129,13 +148,17 @@ class Emulator:
                 deadline = now
             elif now - deadline > period:
                 self.late_cycles += 1
+            t0 = time.perf_counter()
             self.faults.poll(self.ctl.time_s)
             self.ctl.cycle()
+            t1 = time.perf_counter()
             snap = self.ctl.snapshot()
             self.rtde.publish(snap)
             self.scripts.publish(snap, self.latency_s)
             if self.camera is not None and snap.cycle % 5 == 0:
                 self.camera.update(self.ctl)
+            t2 = time.perf_counter()
+            self.work_s.append((t1 - t0, t2 - t1))
             deadline += period
 
 
