@@ -1,29 +1,29 @@
-"""The driver's real-time link: one thread that receives every RTDE package at the controller
-rate and answers each with one command frame on the reverse socket.
+"""The driver's real-time link, in its own process: it owns the RTDE stream and the command
+socket, so the executive's work (perception, recording) never delays a keepalive.
 
-Per package the thread (1) decodes a :class:`Sample`, (2) updates the link health (packets,
-gaps, controller-time jumps), (3) hands the sample to the robot's hook, which returns the
-frame to send (a queued command, an urgent stop, or a keepalive), (4) sends it. More than
-``max_missed`` missing periods (no package for ``(max_missed + 1)`` periods), a malformed
-package or a closed socket end the link with a fault: a stop frame is sent if the command
-channel still lives, then nothing more, so the control script's receive timeout brakes the
-arm by itself.
+The link process receives every RTDE package at the controller rate and answers each with one
+command frame: the next frame the robot queued, else a keepalive. It forwards every package to
+the driver process, where :class:`Link`'s thread decodes a :class:`Sample` and runs the robot's
+per-package hook (status, force guard, limits), whose frames go back to the link process.
+It ends with a fault (reported to the driver) when more than ``max_missed`` periods pass without
+a package, a package is malformed, a socket closes, or the driver falls silent for
+``DRIVER_SILENCE_S`` (it then stops sending, so the control script's receive timeout brakes the
+arm). Before giving up it sends a stop frame if the command channel still lives.
 """
 
 from __future__ import annotations
 
 import math
-import socket
+import multiprocessing as mp
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from hardware.errors import HardwareFault
-from hardware.ur import frames as fr
-from hardware.ur.rtde_client import RtdeClient, RtdeProtocolError, RtdeTimeout
 
 #: what the driver reads from the controller every cycle
 OUTPUTS = ["timestamp", "actual_q", "actual_qd", "actual_TCP_pose", "actual_TCP_speed", "actual_TCP_force",
@@ -31,12 +31,14 @@ OUTPUTS = ["timestamp", "actual_q", "actual_qd", "actual_TCP_pose", "actual_TCP_
            "output_int_register_24", "output_int_register_25", "output_int_register_26",
            "output_double_register_24"]
 RAW_WRENCH = "ft_raw_wrench"
+#: the link process stops keeping the arm alive when the driver process says nothing this long
+DRIVER_SILENCE_S = 0.5
 
 
 @dataclass(frozen=True)
 class Sample:
     """One controller state (controller clock ``time_s``; ``received_s`` is the PC's
-    monotonic clock). Poses and wrenches as UR vectors in base."""
+    monotonic clock at reception). Poses and wrenches as UR vectors in base."""
 
     time_s: float
     received_s: float
@@ -60,7 +62,7 @@ class Sample:
 
 @dataclass
 class LinkHealth:
-    """Counters of the link (read by telemetry; written only by the link thread)."""
+    """Counters of the link (kept by the link process, copied with every package)."""
 
     packets: int = 0
     missed_periods: int = 0
@@ -70,134 +72,209 @@ class LinkHealth:
     recent_gaps_s: list[float] = field(default_factory=list)
 
 
-def sample_from(values: dict[str, object], received_s: float) -> Sample:
+#: the shared-memory layout of one package: (name, count) in OUTPUTS order, then the extras
+_LAYOUT = [("timestamp", 1), ("actual_q", 6), ("actual_qd", 6), ("actual_TCP_pose", 6), ("actual_TCP_speed", 6),
+           ("actual_TCP_force", 6), ("target_q", 6), ("robot_mode", 1), ("safety_mode", 1),
+           ("safety_status_bits", 1), ("runtime_state", 1), ("robot_status_bits", 1), ("output_int_register_24", 1),
+           ("output_int_register_25", 1), ("output_int_register_26", 1), ("output_double_register_24", 1),
+           (RAW_WRENCH, 6)]
+#: slot 0 is the seqlock counter; then the values, then received_s, packets, missed, max gap, frames
+SLOTS = 1 + sum(n for _, n in _LAYOUT) + 5
+
+
+def pack_values(values: dict[str, Any], out: Any, received_s: float, counters: tuple[float, ...]) -> None:
+    """Write one package into the shared array ``out`` under its seqlock (link process)."""
+    out[0] += 1.0  # odd: writing
+    i = 1
+    for name, n in _LAYOUT:
+        v = values.get(name, (0.0,) * n if n > 1 else 0.0)
+        if n == 1:
+            out[i] = float(v)
+        else:
+            out[i:i + n] = [float(x) for x in v]
+        i += n
+    out[i] = received_s
+    out[i + 1:i + 5] = [float(c) for c in counters]
+    out[0] += 1.0  # even: done
+
+
+def unpack_values(shared: Any, has_raw: bool) -> tuple[dict[str, Any], float, tuple[float, ...]] | None:
+    """A consistent copy of the newest package (driver process), or None while it is written."""
+    for _ in range(10):
+        seq = shared[0]
+        data = shared[:]
+        if seq % 2 == 0 and shared[0] == seq:
+            break
+    else:
+        return None
+    out: dict[str, Any] = {}
+    i = 1
+    for name, n in _LAYOUT:
+        if name != RAW_WRENCH or has_raw:
+            out[name] = data[i] if n == 1 else tuple(data[i:i + n])
+        i += n
+    return out, data[i], tuple(data[i + 1:i + 5])
+
+
+def sample_from(values: dict[str, Any], received_s: float) -> Sample:
     v = values
     raw = v.get(RAW_WRENCH)
     return Sample(
         float(v["timestamp"]), received_s, np.asarray(v["actual_q"], float), np.asarray(v["actual_qd"], float),
         np.asarray(v["target_q"], float), np.asarray(v["actual_TCP_pose"], float),
         np.asarray(v["actual_TCP_speed"], float), np.asarray(v["actual_TCP_force"], float),
-        None if raw is None else np.asarray(raw, float), int(v["robot_mode"]), int(v["safety_mode"]),  # type: ignore[call-overload]
-        int(v["safety_status_bits"]), int(v["runtime_state"]), int(v["robot_status_bits"]),  # type: ignore[call-overload]
-        int(v["output_int_register_24"]), int(v["output_int_register_25"]),  # type: ignore[call-overload]
-        int(v["output_int_register_26"]), float(v["output_double_register_24"]))  # type: ignore[arg-type]
+        None if raw is None else np.asarray(raw, float), int(v["robot_mode"]), int(v["safety_mode"]),
+        int(v["safety_status_bits"]), int(v["runtime_state"]), int(v["robot_status_bits"]),
+        int(v["output_int_register_24"]), int(v["output_int_register_25"]),
+        int(v["output_int_register_26"]), float(v["output_double_register_24"]))
+
+
+@dataclass(frozen=True)
+class LinkSpec:
+    """What the link process needs (plain data: it crosses the process boundary)."""
+
+    ip: str
+    rtde_port: int
+    frequency_hz: float
+    outputs: tuple[str, ...]
+    pc_address: str
+    reverse_port: int
+    max_missed: int
+    timeout_s: float
+    receive_timeout_ms: int
+    stop_decel_mps2: float
+    rt_priority: int
 
 
 class Link:
-    """Owns the RTDE stream and the command socket. ``hook(sample) -> frame bytes | None``
-    runs in the link thread for every package; ``on_fault(text)`` once when the link ends."""
+    """The driver side of the link. ``hook(sample) -> frame | None`` runs in this process's
+    link thread for every package; ``on_fault(text)`` once when the link ends."""
 
-    def __init__(self, rtde: RtdeClient, frequency_hz: float, max_missed: int,
-                 hook: Callable[[Sample], bytes | None], on_fault: Callable[[str], None],
-                 rt_priority: int = 0) -> None:
-        self.rtde = rtde
-        self.rt_priority = rt_priority
-        self.scheduling = ""
-        self.period_s = 1.0 / frequency_hz
-        self.max_missed = max_missed
+    def __init__(self, spec: LinkSpec, hook: Callable[[Sample], bytes | None],
+                 on_fault: Callable[[str], None]) -> None:
+        self.spec = spec
+        self.period_s = 1.0 / spec.frequency_hz
         self.hook, self.on_fault = hook, on_fault
         self.health = LinkHealth()
-        self.command_sock: socket.socket | None = None
-        self.stop_frame: Callable[[], bytes] | None = None
-        self._sock_lock = threading.Lock()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="ur-link", daemon=True)
         self.alive = False
         self.fault = ""
+        self.version: tuple[int, int, int, int] | None = None
+        self.reverse_port = 0
+        self.scheduling = ""
+        self.attached = threading.Event()
+        self.command_sock: object | None = None  # truthy while the control script is connected
+        ctx = mp.get_context("spawn")
+        self._conn, child = ctx.Pipe(duplex=True)
+        self._ticks, child_ticks = ctx.Pipe(duplex=False)
+        self._shared = ctx.Array("d", SLOTS, lock=False)
+        from hardware.ur.link_process import run_link
+
+        self._proc = ctx.Process(target=run_link, args=(child, child_ticks, self._shared, spec), name="ur-link",
+                                 daemon=True)
+        self._send_lock = threading.Lock()
+        self._thread = threading.Thread(target=self._run, name="ur-link-driver", daemon=True)
+        self._stop = threading.Event()
 
     def start(self) -> None:
+        """Start the link process and wait until its RTDE stream runs (bounded)."""
+        self._proc.start()
+        if not self._conn.poll(self.spec.timeout_s + 10.0):
+            self._proc.terminate()
+            raise HardwareFault("the link process did not start")
+        kind, *rest = self._conn.recv()
+        if kind == "fault":
+            self._proc.join(timeout=1.0)
+            raise HardwareFault(rest[0])
+        self.version, self.reverse_port, self.scheduling = rest[0], rest[1], rest[2]
         self.alive = True
         self._thread.start()
 
-    def attach(self, sock: socket.socket | None) -> None:
-        """Use ``sock`` as the command channel (None while the control script restarts)."""
-        with self._sock_lock:
-            old, self.command_sock = self.command_sock, sock
-        if old is not None and old is not sock:
-            _close(old)
+    def attach(self, accept: bool) -> None:
+        """``True``: accept the control script's connection (from the controller only);
+        ``False``: drop the command channel (the script restarts)."""
+        self.attached.clear()
+        self.command_sock = None
+        self._post(("accept" if accept else "detach",))
+
+    def send(self, frame: bytes) -> None:
+        self._post(("frame", frame))
+
+    def _post(self, msg: tuple[Any, ...]) -> None:
+        with self._send_lock:
+            try:
+                self._conn.send(msg)
+            except (OSError, EOFError, ValueError):
+                pass
 
     def close(self) -> None:
         self._stop.set()
+        self._post(("stop",))
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
-        self.attach(None)
-        self.rtde.close()
+        self._proc.join(timeout=1.0)
+        if self._proc.is_alive():
+            self._proc.terminate()
+            self._proc.join(timeout=1.0)
         self.alive = False
 
-    # ------------------------------------------------------------------ the thread
     def _run(self) -> None:
-        from hardware.ur.realtime import make_current_thread_realtime
-
-        self.scheduling = make_current_thread_realtime(self.rt_priority)
-        stale_s = (self.max_missed + 1) * self.period_s
-        last_t: float | None = None
-        last_rx: float | None = None
         h = self.health
+        last_alive = 0.0
+        last_seq = -1.0
+        has_raw = RAW_WRENCH in self.spec.outputs
         try:
             while not self._stop.is_set():
-                try:
-                    values = self.rtde.receive(stale_s)
-                except RtdeTimeout:
-                    raise HardwareFault(
-                        f"RTDE: no state from the controller for {stale_s * 1000:.0f} ms (more than "
-                        f"{self.max_missed} missing periods of {self.period_s * 1000:.0f} ms)") from None
-                now = time.monotonic()
-                sample = sample_from(values, now)
-                h.packets += 1
-                if last_t is not None:
-                    missed = round((sample.time_s - last_t) / self.period_s) - 1
-                    if missed > 0:
-                        h.missed_periods += missed
-                    if missed > self.max_missed:
-                        raise HardwareFault(f"RTDE: {missed} controller periods missing between packages "
-                                            f"(controller time {last_t:.3f} -> {sample.time_s:.3f} s)")
-                if last_rx is not None:
-                    gap = now - last_rx
-                    h.max_gap_s = max(h.max_gap_s, gap)
-                    if len(h.recent_gaps_s) < 10000:
-                        h.recent_gaps_s.append(gap)
-                last_t, last_rx = sample.time_s, now
-                frame = self.hook(sample)
-                if frame is not None:
-                    self._send(frame)
-        except (HardwareFault, RtdeProtocolError) as exc:
+                if self._ticks.poll(0.1):
+                    while self._ticks.poll():  # the link process says 'new package'; take the newest
+                        self._ticks.recv_bytes()
+                    got = unpack_values(self._shared, has_raw)
+                    if got is not None and self._shared[0] != last_seq:
+                        last_seq = self._shared[0]
+                        values, received_s, counters = got
+                        h.packets, h.missed_periods, h.max_gap_s, h.frames_sent = (
+                            int(counters[0]), int(counters[1]), counters[2], int(counters[3]))
+                        frame = self.hook(sample_from(values, received_s))
+                        if frame is not None:
+                            self.send(frame)
+                        elif received_s - last_alive > 0.02:
+                            self._post(("alive",))
+                            last_alive = received_s
+                elif not self._proc.is_alive():
+                    raise HardwareFault("the link process died")
+                else:
+                    self._post(("alive",))
+                while self._conn.poll():
+                    self._event(*self._conn.recv())
+        except HardwareFault as exc:
             self._fail(str(exc))
+        except (EOFError, OSError):
+            if not self._stop.is_set():
+                self._fail(self._last_word() or "the link process ended unexpectedly")
         except Exception as exc:  # the link must never die silently
             self._fail(f"driver link error: {type(exc).__name__}: {exc}")
 
-    def _send(self, frame: bytes) -> None:
-        with self._sock_lock:
-            sock = self.command_sock
-            if sock is None:
-                return
-            try:
-                sock.sendall(frame)
-                self.health.frames_sent += 1
-            except OSError as exc:
-                self.command_sock = None
-                _close(sock)
-                raise HardwareFault(f"command channel to the control script lost ({exc}); "
-                                    "the robot brakes by its receive timeout") from None
+    def _last_word(self) -> str:
+        """The fault the link process reported before it ended, if any."""
+        try:
+            while self._conn.poll(0.2):
+                kind, *rest = self._conn.recv()
+                if kind == "fault":
+                    return str(rest[0])
+        except (EOFError, OSError):
+            pass
+        return ""
+
+    def _event(self, kind: str, *rest: Any) -> None:
+        if kind == "attached":
+            self.command_sock = True
+            self.attached.set()
+        elif kind == "lost":
+            self.command_sock = None
+            self.on_fault(rest[0])  # the robot decides: expected after a protective stop
+        elif kind == "fault":
+            raise HardwareFault(rest[0])
 
     def _fail(self, text: str) -> None:
         self.fault = text
-        if self.stop_frame is not None:
-            try:
-                self._send(self.stop_frame())
-            except HardwareFault:
-                pass
         self.alive = False
         self.on_fault(text)
-
-
-def _close(sock: socket.socket) -> None:
-    try:
-        sock.shutdown(socket.SHUT_RDWR)
-    except OSError:
-        pass
-    sock.close()
-
-
-def stop_frame_bytes(timeout_ms: int, seq: int, decel_mps2: float, decel_radps2: float) -> bytes:
-    """The urgent stop frame (a fixed form)."""
-    return fr.encode(timeout_ms, seq, fr.Mode.STOP, [decel_mps2, decel_radps2])

@@ -52,7 +52,7 @@ class UrRobot(Robot):
         self.kinematics = Ur5Kinematics(config.tcp2flange)
         self.camera = camera
         self.ft_sensor = ft_sensor
-        self.session = Session(config, self._on_sample, self._on_link_fault, self._stop_frame)
+        self.session = Session(config, self._on_sample, self._on_link_fault, limits.max_tcp_accel_mps2)
         self.events: collections.deque[tuple[str, str]] = collections.deque(maxlen=500)
         self._lock = threading.RLock()
         self._last: Sample | None = None
@@ -100,7 +100,8 @@ class UrRobot(Robot):
             self.session.close()
             raise
         self.event("info", f"connected to {self.config.host}: controller {self.session.version}, "
-                           f"{self.session.frequency_hz:g} Hz, PC {self.session.pc_address}")
+                           f"{self.session.frequency_hz:g} Hz, PC {self.session.pc_address}, link process "
+                           f"{self.session.link.scheduling if self.session.link else '-'}")
 
     def _wait_ack(self, seq: int, timeout_s: float) -> None:
         deadline = time.monotonic() + timeout_s
@@ -329,11 +330,6 @@ class UrRobot(Robot):
         self._motion_seq, self._motion_kind, self._guard_n = seq, fr.Mode.STOP, None
         self._pending_cause = (cause, reason)
 
-    def _stop_frame(self) -> bytes:
-        """The frame the link sends when it fails (a fixed form)."""
-        return fr.encode(self.config.receive_timeout_ms, self._seq + 1, fr.Mode.STOP,
-                         [self._limits.max_tcp_accel_mps2, 3.0])
-
     # ------------------------------------------------------------------ per package (link thread)
     def _on_sample(self, s: Sample) -> bytes | None:
         with self._lock:
@@ -355,7 +351,7 @@ class UrRobot(Robot):
             elif self._queue:
                 seq, frame, _ = self._queue.popleft()
             else:
-                return fr.encode(self.config.receive_timeout_ms, self._sent_seq, fr.Mode.IDLE)
+                return None  # the link process sends the keepalive
             self._sent_seq = seq
             return frame
 
@@ -430,8 +426,9 @@ class UrRobot(Robot):
 
     def _on_link_fault(self, text: str) -> None:
         with self._lock:
-            if self._controller_ps and "command channel" in text:
-                return  # the program stopped with the protective stop: expected
+            lost = "command channel" in text
+            if lost and (self._controller_ps or not self.session.script_expected or self._fault):
+                return  # the program stopped with a protective stop, or is being restarted: expected
             self._set_fault(text)
 
     def _set_fault(self, text: str) -> None:

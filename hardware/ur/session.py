@@ -3,8 +3,9 @@
 ``connect()`` runs, each step bounded by ``connect_timeout_s``: resolve the host once (every
 connection then goes to that address only) -> dashboard (power, brakes, remote control,
 safety: it says exactly what is missing) -> RTDE (version check, recipe at the controller
-rate, first package) -> primary messages -> the reverse socket listens -> the control script
-is sent over 30002 -> it connects back (from the controller's address only) -> it runs.
+rate, in the link process) -> primary messages -> the link process listens for the control
+script -> the script is sent over 30002 -> it connects back (from the controller's address
+only) -> it runs.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from hardware.errors import ConfigError, HardwareFault
 from hardware.ur import rtde_types as rt
 from hardware.ur.config import UrConfig
 from hardware.ur.dashboard import DashboardClient
-from hardware.ur.link import OUTPUTS, RAW_WRENCH, Link, Sample
+from hardware.ur.link import OUTPUTS, RAW_WRENCH, Link, LinkSpec, Sample
 from hardware.ur.rtde_client import ControllerVersion, RtdeClient
 from hardware.ur.script import render
 from hardware.ur.secondary import MessageReader, send_script
@@ -49,16 +50,16 @@ class Session:
     """The connections to one controller. ``hook(sample)`` is the robot's per-package hook."""
 
     def __init__(self, config: UrConfig, hook: Callable[[Sample], bytes | None], on_fault: Callable[[str], None],
-                 stop_frame: Callable[[], bytes]) -> None:
+                 stop_decel_mps2: float) -> None:
         self.config = config
-        self._hook, self._on_fault, self._stop_frame = hook, on_fault, stop_frame
+        self._hook, self._on_fault = hook, on_fault
+        self.stop_decel_mps2 = stop_decel_mps2
         self.ip = ""
         self.version: ControllerVersion | None = None
         self.frequency_hz = 500.0
         self.dashboard: DashboardClient | None = None
         self.messages: MessageReader | None = None
         self.link: Link | None = None
-        self.listener: socket.socket | None = None
         self.pc_address = ""
         self.script_expected = False
         self._running_seen = threading.Event()
@@ -88,35 +89,26 @@ class Session:
         t = c.connect_timeout_s
         self.dashboard = DashboardClient(self.ip, c.dashboard_port, t)
         self.dashboard.connect()
-        rtde = RtdeClient(self.ip, c.rtde_port, t)
-        self.version = v = rtde.connect()
+        probe = RtdeClient(self.ip, c.rtde_port, t)
+        try:
+            self.version = v = probe.connect()
+        finally:
+            probe.close()
         if not (v.at_least(5, 9) or (not v.e_series and v.at_least(3, 14))):
-            rtde.close()
             raise ConfigError(f"controller software {v}: the ur backend needs CB3 3.14+ or e-Series 5.9+")
         missing = self.dashboard.readiness(v.e_series)
         if missing:
-            rtde.close()
             raise HardwareFault(f"the controller at {self.ip} is not ready: " + "; ".join(missing))
         native = 500.0 if v.e_series else 125.0
         self.frequency_hz = min(c.frequency_hz or native, native)
-        outputs = list(OUTPUTS) + ([RAW_WRENCH] if c.ft_source == "raw_wrench" else [])
         if c.ft_source == "raw_wrench" and not v.at_least(5, 9):
             raise ConfigError(f"ft_source raw_wrench needs ft_raw_wrench (PolyScope 5.9+), controller {v}")
-        rtde.setup_outputs(outputs, self.frequency_hz)
-        rtde.start()
-        self._hook(_first_sample(rtde, t))
+        outputs = tuple(OUTPUTS) + ((RAW_WRENCH,) if c.ft_source == "raw_wrench" else ())
         self.messages = MessageReader(self.ip, c.primary_port, t)
         self.pc_address = c.pc_address or local_address_towards(self.ip)
-        self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            self.listener.bind((self.pc_address, c.reverse_port))
-        except OSError as exc:
-            raise HardwareFault(f"cannot listen for the control script on {self.pc_address}:{c.reverse_port}: "
-                                f"{exc}") from None
-        self.listener.listen(1)
-        self.link = Link(rtde, self.frequency_hz, c.max_missed_periods, self._sample, self._on_fault, c.rt_priority)
-        self.link.stop_frame = self._stop_frame
+        spec = LinkSpec(self.ip, c.rtde_port, self.frequency_hz, outputs, self.pc_address, c.reverse_port,
+                        c.max_missed_periods, t, c.receive_timeout_ms, self.stop_decel_mps2, c.rt_priority)
+        self.link = Link(spec, self._sample, self._on_fault)
         self.link.start()
         self.restart_script()
 
@@ -128,33 +120,20 @@ class Session:
 
     def restart_script(self) -> None:
         """Send the control script and wait until it connected back and runs."""
-        assert self.listener is not None and self.link is not None
+        assert self.link is not None
         c = self.config
         self.script_expected = False
         self._running_seen.clear()
-        self.link.attach(None)
-        port = int(self.listener.getsockname()[1])
+        self.link.attach(True)
+        port = self.link.reverse_port
         send_script(self.ip, c.secondary_port, render(self.pc_address, port, c.connect_timeout_s),
                     c.connect_timeout_s)
         deadline = time.monotonic() + c.connect_timeout_s
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                last = self.last_messages()
-                raise HardwareFault(f"the control script did not connect back to {self.pc_address}:{port} within "
-                                    f"{c.connect_timeout_s:g} s{': ' + last if last else ''}")
-            self.listener.settimeout(left)
-            try:
-                conn, (peer, _) = self.listener.accept()
-            except TimeoutError:
-                continue
-            if peer != self.ip:  # only the configured controller may command the channel
-                conn.close()
-                continue
-            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            conn.settimeout(1.0)
-            self.link.attach(conn)
-            break
+        if not self.link.attached.wait(c.connect_timeout_s):
+            last = self.last_messages()
+            why = f" (link: {self.link.fault})" if self.link.fault else ""
+            raise HardwareFault(f"the control script did not connect back to {self.pc_address}:{port} within "
+                                f"{c.connect_timeout_s:g} s{why}{': ' + last if last else ''}")
         if not self._running_seen.wait(max(0.1, deadline - time.monotonic())):
             why = f" (link: {self.link.fault})" if self.link.fault else ""
             raise HardwareFault(f"the control script connected but the controller does not report it running{why}")
@@ -182,12 +161,3 @@ class Session:
         if self.dashboard is not None:
             self.dashboard.close()
             self.dashboard = None
-        if self.listener is not None:
-            self.listener.close()
-            self.listener = None
-
-
-def _first_sample(rtde: RtdeClient, timeout_s: float) -> Sample:
-    from hardware.ur.link import sample_from
-
-    return sample_from(rtde.receive(timeout_s), time.monotonic())

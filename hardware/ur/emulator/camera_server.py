@@ -1,6 +1,7 @@
 """The emulator's wrist camera: an HTTP MJPEG stream, the way an IP camera serves one.
 
-Rendering a 640x480 frame costs ~70 ms of CPU, so it runs in its own process (niced, with its
+Rendering a 640x480 frame costs ~70 ms of CPU, so it runs in its own process (normal scheduling
+below the emulator's real-time loop, with its
 own copy of the cell built from the same settings and seed) and only while a client is
 connected. The real-time loop copies the joint positions (arm, compliant mount, cover hinge)
 into shared memory at 100 Hz; the renderer poses its copy from them and renders.
@@ -81,7 +82,7 @@ def _main(cfg_json: str, seed: int, host: str, port: int, fps: float, shared: An
           ready: Any, parent_pid: int) -> None:
     from hardware.ur.realtime import make_current_thread_normal
 
-    make_current_thread_normal(nice=10)  # the physics loop must keep wall-clock pace, not the renderer
+    make_current_thread_normal()  # the real-time loop of the emulator outranks the renderer
     import cv2
     import numpy as np
     import pybullet as p

@@ -53,7 +53,8 @@ class UrEmulatorCommand:
         parser.add_argument("--rtde-port", type=int, help="RTDE port (default 30004)")
         parser.add_argument("--ports-file", metavar="PATH", help="write the ports as JSON here once listening")
         parser.add_argument("--no-camera", action="store_true", help="no camera process")
-        parser.add_argument("--camera-fps", type=float, default=10.0, help="camera frame rate (default 10)")
+        parser.add_argument("--camera-fps", type=float, default=5.0, help="camera frame rate while a client "
+                            "watches (default 5; a 640x480 frame costs ~70 ms of CPU)")
         parser.add_argument("--duration-s", type=float, help="stop after this many seconds")
         parser.add_argument("--verbose", action="store_true", help="print the controller's log (textmsg, "
                             "compile and runtime errors, program start/stop, safety events)")

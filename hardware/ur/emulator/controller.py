@@ -29,7 +29,8 @@ from hardware.ur.emulator.builtins import RobotBuiltins
 from hardware.ur.emulator.interpreter import Interpreter
 from hardware.ur.emulator.urscript import ScriptCompileError, compile_program
 
-POLYSCOPE_VERSION = (5, 11, 0, 108249)
+POLYSCOPE_VERSION = (5, 11, 0, 108249)  # e-Series, 500 Hz
+CB3_VERSION = (3, 15, 7, 106331)  # CB3, 125 Hz
 PROTECTIVE_UNLOCK_WAIT_S = 5.0
 
 
@@ -114,6 +115,11 @@ class EmulatedController:
         self.cell = ChargingCell(s.cell, seed=s.seed, limits=self.limits)
         self.robot = self.cell.robot
         self.engine = self.robot.engine
+        # A controller plans a move in well under a cycle; the engine's up-front path checks (up
+        # to 60 IK solves) would stall this real-time loop for tens of ms. The driver ran them
+        # before sending; an IK failure on the way is still a protective stop (engine.advance).
+        self.engine._validate_linear = lambda path, speed_mps: None  # type: ignore[method-assign]
+        self.engine._validate_joint_path = lambda path, profile: None  # type: ignore[method-assign]
         self.lock = threading.RLock()
         self.host = "127.0.0.1"  # the controller's own address (its script sockets connect from it)
         self.powered = s.start_state in ("idle", "running")
@@ -172,6 +178,11 @@ class EmulatedController:
             n = self._message_seq - seq
             items = list(self._messages)[-n:] if n > 0 else []
             return self._message_seq, items
+
+    @property
+    def version(self) -> tuple[int, int, int, int]:
+        """The software version this controller reports (CB3 at 125 Hz, else e-Series)."""
+        return CB3_VERSION if self.settings.frequency_hz <= 125 else POLYSCOPE_VERSION
 
     @property
     def program_running(self) -> bool:

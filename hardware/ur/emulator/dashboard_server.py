@@ -4,7 +4,7 @@ strings of a PolyScope 5 controller."""
 from __future__ import annotations
 
 from hardware.ur import rtde_types as rt
-from hardware.ur.emulator.controller import POLYSCOPE_VERSION, EmulatedController
+from hardware.ur.emulator.controller import EmulatedController
 from hardware.ur.emulator.net import Client, Server
 
 BANNER = "Connected: Universal Robots Dashboard Server"
@@ -49,7 +49,7 @@ class DashboardServer:
         ctl = self.ctl
         cmd = command.strip()
         low = cmd.lower()
-        version = ".".join(map(str, POLYSCOPE_VERSION))
+        version = ".".join(map(str, ctl.version))
         name = ctl.program_name or "<unnamed>"
         if low == "power on":
             if ctl.estop:
@@ -93,6 +93,8 @@ class DashboardServer:
         if low == "version":
             return version
         if low == "is in remote control":
+            if ctl.version[0] < 5:
+                return "could not understand: 'is in remote control'"
             return "true" if ctl.remote_control else "false"
         if low == "get robot model":
             return "UR5"

@@ -91,9 +91,7 @@ class RtdeServer:
                 s.version = version
             return rt.pack(cmd, struct.pack(">B", int(ok)))
         if cmd == rt.GET_URCONTROL_VERSION:
-            from hardware.ur.emulator.controller import POLYSCOPE_VERSION
-
-            return rt.pack(cmd, struct.pack(">IIII", *POLYSCOPE_VERSION))
+            return rt.pack(cmd, struct.pack(">IIII", *self.ctl.version))
         if cmd == rt.CONTROL_PACKAGE_SETUP_OUTPUTS:
             freq = 125.0
             if s.version >= 2:

@@ -16,8 +16,7 @@ from hardware.ur.emulator.controller import EmulatedController, Message, Snapsho
 from hardware.ur.emulator.net import Client, Server
 
 PRIMARY_PORT, SECONDARY_PORT, REALTIME_PORT = 30001, 30002, 30003
-REALTIME_DOUBLES = 139
-REALTIME = struct.Struct(f">i{REALTIME_DOUBLES}d")
+REALTIME_DOUBLES = 139  # e-Series 5.x: 1116 bytes; CB3 3.5+: 138 doubles, 1108 bytes
 ROBOT_STATE, ROBOT_MESSAGE = 16, 20
 MSG_TEXT, MSG_KEY, MSG_RUNTIME_EXCEPTION = 0, 7, 10
 _MODE_DATA = struct.Struct(">IBQ???????BBdddB")
@@ -86,7 +85,7 @@ class ScriptServers:
     def publish(self, snap: Snapshot, latency_s: float = 0.0) -> None:
         """Realtime packet every cycle; robot state at 10 Hz and new messages on 30001/30002."""
         realtime = self.realtime.live_clients()
-        packet = realtime_packet(snap) if realtime else b""
+        packet = realtime_packet(snap, 139 if self.ctl.version[0] >= 5 else 138) if realtime else b""
         for c in realtime:
             c.latency_s = latency_s
             c.flush_delayed()
@@ -138,10 +137,11 @@ def robot_state_message(ctl: EmulatedController, snap: Snapshot) -> bytes:
     return struct.pack(">iB", len(mode) + 5, ROBOT_STATE) + mode
 
 
-def realtime_packet(snap: Snapshot) -> bytes:
-    """The 30003 packet: ``>i`` length (1116) then 139 doubles (e-Series 5.x layout)."""
+def realtime_packet(snap: Snapshot, doubles: int = REALTIME_DOUBLES) -> bytes:
+    """The 30003 packet: ``>i`` length, then 139 doubles (e-Series 5.x: 1116 bytes) or 138
+    (CB3 3.5+: 1108 bytes, no safety_status)."""
     v = snap.values
-    d = np.zeros(REALTIME_DOUBLES)
+    d = np.zeros(139)
     d[0] = snap.time_s
     d[1:7] = v["target_q"]
     d[7:13] = v["target_qd"]
@@ -161,4 +161,4 @@ def realtime_packet(snap: Snapshot) -> bytes:
     d[122] = v["actual_robot_voltage"]
     d[131] = 2.0 if v["runtime_state"] == 2 else 1.0
     d[138] = v["safety_status"]
-    return REALTIME.pack(REALTIME.size, *d.tolist())
+    return struct.pack(f">i{doubles}d", 4 + 8 * doubles, *d[:doubles].tolist())

@@ -1,0 +1,93 @@
+"""The wrist camera of a real cell: wired to the PC, read with OpenCV's ``VideoCapture`` (a
+device index, or a URL: RTSP, HTTP MJPEG such as the emulator's ``/wrist.mjpg``).
+
+A reader thread keeps the newest frame. :meth:`CameraSource.capture` returns the first frame
+that arrives after the call (so a frame never shows the arm before a motion that ended before
+the call), waiting at most ``timeout_s``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from hardware.errors import HardwareFault
+from hardware.interface import CameraFrame, CameraIntrinsics
+
+
+class CameraSource:
+    """Frames from ``source`` (int device index or URL) with the given intrinsics."""
+
+    def __init__(self, source: int | str, intrinsics: CameraIntrinsics, timeout_s: float = 3.0) -> None:
+        self.source, self.intrinsics, self.timeout_s = source, intrinsics, timeout_s
+        self._cond = threading.Condition()
+        self._frame: np.ndarray | None = None
+        self._seq = 0
+        self._received_s = 0.0
+        self._error = ""
+        self._stop = threading.Event()
+        self._cap = None
+        self._thread = threading.Thread(target=self._run, name="ur-camera", daemon=True)
+
+    def start(self) -> None:
+        """Open the camera and wait for its first frame (at most ``timeout_s``)."""
+        import cv2
+
+        ms = int(self.timeout_s * 1000)
+        params = [cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv2.CAP_PROP_READ_TIMEOUT_MSEC, ms]
+        api = cv2.CAP_FFMPEG if isinstance(self.source, str) else cv2.CAP_ANY
+        self._cap = cv2.VideoCapture(self.source, api, params)
+        if not self._cap.isOpened():
+            raise HardwareFault(f"camera: cannot open {self.source!r} (robot.settings.ur.camera.source)")
+        self._thread.start()
+        with self._cond:
+            if not self._cond.wait_for(lambda: self._seq > 0 or bool(self._error), self.timeout_s):
+                raise HardwareFault(f"camera: no frame from {self.source!r} within {self.timeout_s:g} s")
+        if self._error:
+            raise HardwareFault(self._error)
+        h, w = self._frame.shape[:2]  # type: ignore[union-attr]
+        if (w, h) != (self.intrinsics.width_px, self.intrinsics.height_px):
+            raise HardwareFault(f"camera: frames are {w}x{h} px, the intrinsics are for "
+                                f"{self.intrinsics.width_px}x{self.intrinsics.height_px} px")
+
+    def _run(self) -> None:
+        assert self._cap is not None
+        failures = 0
+        while not self._stop.is_set():
+            ok, bgr = self._cap.read()
+            if not ok:
+                failures += 1
+                if failures >= 3:
+                    with self._cond:
+                        self._error = f"camera: {self.source!r} stopped delivering frames"
+                        self._cond.notify_all()
+                    return
+                time.sleep(0.05)
+                continue
+            failures = 0
+            with self._cond:
+                self._frame = bgr[:, :, ::-1].copy()
+                self._seq += 1
+                self._received_s = time.monotonic()
+                self._cond.notify_all()
+
+    def capture(self, controller_time_s: float = 0.0) -> CameraFrame:
+        """The first frame received after this call (blocks at most ``timeout_s``, about one
+        frame period normally). ``time_s`` is the controller time at the call."""
+        with self._cond:
+            after = self._seq
+            if not self._cond.wait_for(lambda: self._seq > after or bool(self._error), self.timeout_s):
+                raise HardwareFault(f"camera: no new frame from {self.source!r} within {self.timeout_s:g} s")
+            if self._error:
+                raise HardwareFault(self._error)
+            assert self._frame is not None
+            return CameraFrame(self._frame, self.intrinsics, controller_time_s)
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=self.timeout_s + 1)
+        if self._cap is not None:
+            self._cap.release()
