@@ -32,7 +32,7 @@ OUTPUTS = ["timestamp", "actual_q", "actual_qd", "actual_TCP_pose", "actual_TCP_
            "output_double_register_24"]
 RAW_WRENCH = "ft_raw_wrench"
 #: the link process stops keeping the arm alive when the driver process says nothing this long
-DRIVER_SILENCE_S = 0.5
+DRIVER_SILENCE_S = 1.0
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,7 @@ def camera_source(s: UrSettings) -> CameraSource | None:
     if c.source == "emulator":
         base = f"http://{s.host}:{c.emulator_port}"
         intr = _load_intrinsics(c.intrinsics) if c.intrinsics else _emulator_intrinsics(base, c.timeout_s)
-        return CameraSource(f"{base}/wrist.mjpg", intr, c.timeout_s)
+        return CameraSource(f"{base}/wrist.mjpg", intr, c.timeout_s, timestamped=True)
     if c.intrinsics is None:
         raise ConfigError("robot.settings.ur.camera.intrinsics: expected the camera's intrinsics file "
                           "(chargehand calibrate camera ... -o K.yaml) for a real camera")
