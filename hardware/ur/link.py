@@ -178,7 +178,7 @@ class Link:
     def start(self) -> None:
         """Start the link process and wait until its RTDE stream runs (bounded)."""
         self._proc.start()
-        if not self._conn.poll(self.spec.timeout_s + 10.0):
+        if not self._conn.poll(self.spec.timeout_s + 60.0):  # a spawned interpreter starts in ~1 s, slower when loaded
             self._proc.terminate()
             raise HardwareFault("the link process did not start")
         kind, *rest = self._conn.recv()

@@ -1,0 +1,128 @@
+"""The ur driver on loopback against the emulator at 500 Hz (e-Series mode).
+
+- RTDE packages received vs expected over the window (10 s; quick: 2 s). Target: none missed.
+- Command-to-motion latency in control periods: from a ``move_velocity`` call to the first
+  RTDE package whose ``target_q`` moved (queued -> next package -> script -> controller).
+- Command acknowledgement latency (the script's register 24) in control periods.
+- The driver's CPU use (its process and its link process) as a fraction of one core, and the
+  same for an idle Python process sleeping in the same loop (the baseline). Target < 10%.
+
+Run: ``python tests/benchmarks/bench_ur.py [--quick]`` (or ``make bench``).
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import psutil
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+from hardware.interface import MotionStatus, SafetyLimits  # noqa: E402
+from hardware.ur.robot import UrRobot  # noqa: E402
+from tests.ur.conftest import driver_config, start_emulator  # noqa: E402
+
+
+def _cpu(procs: list[psutil.Process]) -> float:
+    total = 0.0
+    for p in procs:
+        t = p.cpu_times()
+        total += t.user + t.system
+    return total
+
+
+def _idle_baseline(window_s: float) -> float:
+    me = psutil.Process()
+    c0, w0 = _cpu([me]), time.monotonic()
+    while time.monotonic() - w0 < window_s:
+        time.sleep(0.01)
+    return (_cpu([me]) - c0) / (time.monotonic() - w0)
+
+
+def _latency_periods(robot: UrRobot, trials: int) -> tuple[list[float], list[float]]:
+    period = robot.session.period_s
+    motion, acks = [], []
+    for i in range(trials):
+        robot.ack_latencies_s.clear()
+        with robot._lock:
+            q0 = robot._last.target_q.copy() if robot._last else None
+        sign = 1.0 if i % 2 == 0 else -1.0
+        t0 = time.monotonic()
+        robot.move_velocity(np.array([0.0, 0.0, 0.01 * sign, 0, 0, 0]), 1.0)
+        seen = None
+        while time.monotonic() - t0 < 1.0 and seen is None:
+            with robot._lock:
+                s = robot._last
+            if s is not None and q0 is not None and s.received_s > t0 and np.abs(s.target_q - q0).max() > 1e-7:
+                seen = s.received_s
+            time.sleep(0.0002)
+        if seen is not None:
+            motion.append((seen - t0) / period)
+        if robot.ack_latencies_s:
+            acks.append(robot.ack_latencies_s[0] / period)
+        time.sleep(0.05)
+        robot.stop()
+        deadline = time.monotonic() + 2
+        while robot.state().motion is MotionStatus.MOVING and time.monotonic() < deadline:
+            time.sleep(0.005)
+    return motion, acks
+
+
+def measure(quick: bool = False) -> dict[str, float]:
+    window_s = 2.0 if quick else 10.0
+    trials = 5 if quick else 20
+    emu = start_emulator("--frequency", "500")
+    robot = UrRobot(driver_config(emu), SafetyLimits())
+    try:
+        robot.connect()
+        link = robot.session.link
+        assert link is not None
+        procs = [psutil.Process(), psutil.Process(link._proc.pid)]
+        time.sleep(0.5)
+        p0, c0, w0 = link.health.packets, _cpu(procs), time.monotonic()
+        missed0 = link.health.missed_periods
+        while time.monotonic() - w0 < window_s:
+            robot.state()  # a consumer at the executive's 125 Hz
+            time.sleep(0.008)
+        wall = time.monotonic() - w0
+        cpu = (_cpu(procs) - c0) / wall
+        packets = link.health.packets - p0
+        missed = link.health.missed_periods - missed0
+        motion, acks = _latency_periods(robot, trials)
+        status = emu.status()
+    finally:
+        robot.close()
+        emu.stop()
+    baseline = _idle_baseline(min(window_s, 2.0))
+    return {"packets": packets, "expected": wall * 500, "missed": missed, "cpu": cpu, "cpu_idle": baseline,
+            "motion_p50": statistics.median(motion) if motion else float("nan"),
+            "motion_max": max(motion) if motion else float("nan"),
+            "ack_p50": statistics.median(acks) if acks else float("nan"),
+            "window_s": wall, "emulator_late": status["late_cycles"], "emulator_overruns": status["overruns"]}
+
+
+def main(quick: bool = False) -> list[tuple[str, str, str]]:
+    """Run the benchmark, print a table, return rows (name, value, target)."""
+    m = measure(quick)
+    rows = [
+        (f"RTDE packages received / expected ({m['window_s']:.0f} s at 500 Hz)",
+         f"{m['packets']:.0f} / {m['expected']:.0f} ({m['missed']:.0f} controller periods missed)", "none missed"),
+        ("command-to-motion latency (control periods, p50 / max)",
+         f"{m['motion_p50']:.2f} / {m['motion_max']:.2f}", "<= 2"),
+        ("command acknowledged by the script (control periods, p50)", f"{m['ack_p50']:.2f}", ""),
+        ("driver CPU (process + link process) / one core", f"{100 * m['cpu']:.1f}% (idle loop "
+                                                            f"{100 * m['cpu_idle']:.1f}%)", "< 10%"),
+        ("emulator cycles late / overruns", f"{m['emulator_late']} / {m['emulator_overruns']}", ""),
+    ]
+    print(f"{'ur benchmark':62s} {'value':46s} target")
+    for name, value, target in rows:
+        print(f"{name:62s} {value:46s} {target}")
+    return rows
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
