@@ -196,8 +196,10 @@ class Link:
         self.command_sock = None
         self._post(("accept" if accept else "detach",))
 
-    def send(self, frame: bytes) -> None:
-        self._post(("frame", frame))
+    def send(self, frame: bytes, motion: bool = False, urgent: bool = False) -> None:
+        """Queue a frame in the link process (sent with the answer to the next package; an
+        urgent one first; a motion replaces motions not sent yet)."""
+        self._post(("frame", frame, motion, urgent))
 
     def _post(self, msg: tuple[Any, ...]) -> None:
         with self._send_lock:
@@ -233,10 +235,8 @@ class Link:
                         values, received_s, counters = got
                         h.packets, h.missed_periods, h.max_gap_s, h.frames_sent = (
                             int(counters[0]), int(counters[1]), counters[2], int(counters[3]))
-                        frame = self.hook(sample_from(values, received_s))
-                        if frame is not None:
-                            self.send(frame)
-                        elif received_s - last_alive > 0.02:
+                        self.hook(sample_from(values, received_s))
+                        if received_s - last_alive > 0.02:
                             self._post(("alive",))
                             last_alive = received_s
                 elif not self._proc.is_alive():

@@ -1,9 +1,11 @@
 """The link process (see :mod:`hardware.ur.link`): RTDE in, one command frame out per package.
 
 Runs with SCHED_FIFO when allowed and a frozen garbage collector; never imports the executive.
-Messages to the driver: ``("ready", version, reverse_port)``, ``("s", values, received_s,
-counters)``, ``("attached",)``, ``("fault", text)``. From the driver: ``("frame", bytes)``,
-``("accept",)``, ``("detach",)``, ``("alive",)``, ``("stop",)``.
+Messages to the driver: ``("ready", version, reverse_port, scheduling)``, ``("attached",)``,
+``("lost", text)``, ``("fault", text)``; each package goes into shared memory plus a one-byte
+tick. From the driver: ``("frame", bytes, motion, urgent)``, ``("accept",)``, ``("detach",)``,
+``("alive",)``, ``("stop",)``. Frames that arrive while a package is awaited are sent with the
+answer to that package: a command reaches the script in the next control cycle.
 """
 
 from __future__ import annotations
@@ -66,7 +68,7 @@ def _loop(conn: Any, ticks: Any, shared: Any, spec: LinkSpec, rtde: RtdeClient, 
           parent: int) -> None:
     period = 1.0 / spec.frequency_hz
     stale_s = (spec.max_missed + 1) * period
-    queue: collections.deque[bytes] = collections.deque()
+    queue: collections.deque[tuple[bytes, bool]] = collections.deque()
     sock: socket.socket | None = None
     accepting = False
     last_seq = 0
@@ -76,39 +78,6 @@ def _loop(conn: Any, ticks: Any, shared: Any, spec: LinkSpec, rtde: RtdeClient, 
     packets = missed_total = frames = 0
     max_gap = 0.0
     while True:
-        while conn.poll():
-            msg = conn.recv()
-            driver_seen = time.monotonic()
-            if msg[0] == "frame":
-                queue.append(msg[1])
-            elif msg[0] == "accept":
-                accepting, queue = True, collections.deque()
-                if sock is not None:
-                    sock.close()
-                    sock = None
-            elif msg[0] == "detach":
-                accepting, queue = False, collections.deque()
-                if sock is not None:
-                    sock.close()
-                    sock = None
-            elif msg[0] == "stop":
-                if sock is not None:
-                    sock.close()
-                return
-        if accepting and sock is None:
-            try:
-                new, (peer, _) = listener.accept()
-            except BlockingIOError:
-                new = None
-            if new is not None:
-                if peer != spec.ip:  # only the configured controller may take the channel
-                    new.close()
-                else:
-                    new.setblocking(True)
-                    new.settimeout(spec.timeout_s)
-                    new.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-                    sock, accepting = new, False
-                    conn.send(("attached",))
         try:
             values = rtde.receive(stale_s)
         except RtdeTimeout:
@@ -137,6 +106,46 @@ def _loop(conn: Any, ticks: Any, shared: Any, spec: LinkSpec, rtde: RtdeClient, 
             ticks.send_bytes(b"s")
         except (BlockingIOError, InterruptedError):
             pass  # the driver is behind: it reads the newest package when it catches up
+        # commands that came while waiting for this package go out with the answer to it
+        while conn.poll():
+            msg = conn.recv()
+            driver_seen = now
+            if msg[0] == "frame":
+                _, frame, motion, urgent = msg
+                if motion:  # a new motion replaces motions not sent yet
+                    queue = collections.deque(f for f in queue if not f[1])
+                if urgent:
+                    queue.appendleft((frame, motion))
+                else:
+                    queue.append((frame, motion))
+            elif msg[0] == "accept":
+                accepting, queue = True, collections.deque()
+                if sock is not None:
+                    sock.close()
+                    sock = None
+            elif msg[0] == "detach":
+                accepting, queue = False, collections.deque()
+                if sock is not None:
+                    sock.close()
+                    sock = None
+            elif msg[0] == "stop":
+                if sock is not None:
+                    sock.close()
+                return
+        if accepting and sock is None:
+            try:
+                new, (peer, _) = listener.accept()
+            except BlockingIOError:
+                new = None
+            if new is not None:
+                if peer != spec.ip:  # only the configured controller may take the channel
+                    new.close()
+                else:
+                    new.setblocking(True)
+                    new.settimeout(spec.timeout_s)
+                    new.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                    sock, accepting = new, False
+                    conn.send(("attached",))
         if now - driver_seen > DRIVER_SILENCE_S or os.getppid() != parent:
             if sock is not None:  # the driver hangs: stop keeping the arm alive, it brakes by itself
                 sock.close()
@@ -145,7 +154,7 @@ def _loop(conn: Any, ticks: Any, shared: Any, spec: LinkSpec, rtde: RtdeClient, 
                                 "stopped sending, the control script brakes the arm")
         if sock is None:
             continue
-        frame = queue.popleft() if queue else fr.encode(spec.receive_timeout_ms, last_seq, fr.Mode.IDLE)
+        frame = queue.popleft()[0] if queue else fr.encode(spec.receive_timeout_ms, last_seq, fr.Mode.IDLE)
         last_seq = int.from_bytes(frame[4:8], "big", signed=True)
         try:
             sock.sendall(frame)

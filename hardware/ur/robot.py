@@ -60,9 +60,7 @@ class UrRobot(Robot):
         self._cause: StopCause | None = None
         self._reason = ""
         self._seq = 0
-        self._sent_seq = 0
-        self._queue: collections.deque[tuple[int, bytes, bool]] = collections.deque()
-        self._urgent: tuple[int, bytes, bool] | None = None
+        self._queue: collections.deque[tuple[int, bytes, bool]] = collections.deque()  # frames made offline
         self._motion_seq = 0
         self._motion_kind = fr.Mode.IDLE
         self._pending_cause: tuple[StopCause, str] | None = None
@@ -134,9 +132,7 @@ class UrRobot(Robot):
             if self.session.link is not None and self.session.link.alive and self._fault is None:
                 self._enqueue(fr.Mode.END, [], motion=False)
         if self.session.link is not None and self.session.link.alive:
-            deadline = time.monotonic() + 0.3
-            while self._queue and time.monotonic() < deadline:
-                time.sleep(0.01)
+            time.sleep(0.05)  # the END frame goes out with the next packages
         self.session.close()
         if self.camera is not None:
             self.camera.close()
@@ -309,24 +305,24 @@ class UrRobot(Robot):
         self._motion_seq, self._motion_kind, self._guard_n, self._guard_count = seq, mode, guard, 0
         self._status, self._cause, self._reason, self._pending_cause = MotionStatus.MOVING, None, "", None
 
-    def _enqueue(self, mode: fr.Mode, params: list[float], motion: bool) -> int:
+    def _enqueue(self, mode: fr.Mode, params: list[float], motion: bool, urgent: bool = False) -> int:
+        """Encode a frame (the only place frames are made) and hand it to the link process,
+        which sends it with the answer to the next RTDE package. Returns its sequence number."""
         with self._lock:
             if self._fault:
                 raise HardwareFault(f"the robot is faulted: {self._fault}")
             self._seq += 1
             frame = fr.encode(self.config.receive_timeout_ms, self._seq, mode, params)
-            if motion:  # a new motion replaces queued motions that were not sent yet
-                self._queue = collections.deque(q for q in self._queue if not q[2])
-            self._queue.append((self._seq, frame, motion))
             self._sent_at[self._seq] = time.monotonic()
+            link = self.session.link
+            if link is None or not link.alive:
+                self._queue.append((self._seq, frame, motion))  # kept (tests read it); nothing to send to
+            else:
+                link.send(frame, motion, urgent)
             return self._seq
 
     def _issue_stop(self, decel: float, cause: StopCause, reason: str, urgent: bool) -> None:
-        seq = self._enqueue(fr.Mode.STOP, [decel, max(self._joint_accel, 0.5)], motion=True)
-        if urgent:
-            item = self._queue.pop()
-            self._queue.clear()
-            self._urgent = item
+        seq = self._enqueue(fr.Mode.STOP, [decel, max(self._joint_accel, 0.5)], motion=True, urgent=urgent)
         self._motion_seq, self._motion_kind, self._guard_n = seq, fr.Mode.STOP, None
         self._pending_cause = (cause, reason)
 
@@ -345,15 +341,7 @@ class UrRobot(Robot):
             self._progress(s)
             if self._fault is None and not self._controller_ps:
                 self._limits_check(s)
-            if self._urgent is not None:
-                seq, frame, _ = self._urgent
-                self._urgent = None
-            elif self._queue:
-                seq, frame, _ = self._queue.popleft()
-            else:
-                return None  # the link process sends the keepalive
-            self._sent_seq = seq
-            return frame
+            return None  # frames went to the link process when they were made
 
     def _safety(self, s: Sample) -> None:
         if (s.safety_bits & _ESTOP_BITS or s.safety_mode in (6, 7)) and self._fault is None:
@@ -364,8 +352,6 @@ class UrRobot(Robot):
         if ps and not self._controller_ps:
             self._controller_ps, self._ps_since_s = True, s.time_s
             self.session.script_expected = False
-            self._queue.clear()
-            self._urgent = None
             self._status, self._cause = MotionStatus.PROTECTIVE_STOP, StopCause.PROTECTIVE_STOP
             self._reason = "controller protective stop (safety mode PROTECTIVE_STOP)"
             self.event("error", f"{self._reason} at controller time {s.time_s:.3f} s; recovery: "

@@ -68,7 +68,7 @@ def test_limits_are_checked_before_anything_is_sent(robot: UrRobot):
         robot.move_linear(target, 0.05, 0.5)
     with pytest.raises(LimitViolation, match="max_tcp_speed_mps"):
         robot.move_velocity(np.array([1.0, 0, 0, 0, 0, 0]), 0.5)
-    assert not robot._queue and robot.state().motion is not MotionStatus.MOVING
+    assert robot.state().motion is not MotionStatus.MOVING
 
 
 def test_the_force_guard_stops_a_move_on_contact(robot: UrRobot):

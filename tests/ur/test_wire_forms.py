@@ -43,8 +43,7 @@ def offline_robot() -> UrRobot:
 
 def wire(robot: UrRobot) -> list[fr.Frame]:
     """Every frame the driver queued, decoded (raises if one is not a fixed form)."""
-    return [fr.decode(frame) for _, frame, _ in robot._queue] + (
-        [fr.decode(robot._urgent[1])] if robot._urgent else [])
+    return [fr.decode(frame) for _, frame, _ in robot._queue]
 
 
 def call(robot: UrRobot, name: str, *args: Any) -> None:
