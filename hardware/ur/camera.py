@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import threading
 import time
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +34,7 @@ class CameraSource:
         self._received_s = 0.0
         self._error = ""
         self._stop = threading.Event()
-        self._cap = None
+        self._cap: Any = None
         self._thread = threading.Thread(target=self._run, name="ur-camera", daemon=True)
 
     def start(self) -> None:

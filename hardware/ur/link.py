@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any

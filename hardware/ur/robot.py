@@ -39,7 +39,8 @@ from hardware.ur.poses import pose_matrix, pose_vector
 from hardware.ur.session import Session
 
 _MOTION = {fr.Mode.MOVEJ, fr.Mode.MOVEL, fr.Mode.SPEEDL, fr.Mode.SERVOJ, fr.Mode.STOP}
-_ESTOP_BITS = (1 << rt.SAFETY_BIT_ROBOT_ESTOP) | (1 << rt.SAFETY_BIT_EMERGENCY_STOPPED) | (1 << rt.SAFETY_BIT_SYSTEM_ESTOP)
+_ESTOP_BITS = ((1 << rt.SAFETY_BIT_ROBOT_ESTOP) | (1 << rt.SAFETY_BIT_EMERGENCY_STOPPED)
+               | (1 << rt.SAFETY_BIT_SYSTEM_ESTOP))
 _GUARD_BACKUP_PACKETS = 3
 
 
@@ -262,7 +263,8 @@ class UrRobot(Robot):
         if np.linalg.norm(w[:3]) >= self._limits.max_force_n or np.linalg.norm(w[3:]) >= self._limits.max_torque_nm:
             raise LimitViolation(f"force_mode wrench {w.tolist()} exceeds max_force_n / max_torque_nm")
         speeds = np.asarray(limits, float)
-        if np.any(speeds[:3] > self._limits.max_tcp_speed_mps) or np.any(speeds[3:] > self._limits.max_tcp_angular_speed_radps):
+        lm = self._limits
+        if np.any(speeds[:3] > lm.max_tcp_speed_mps) or np.any(speeds[3:] > lm.max_tcp_angular_speed_radps):
             raise LimitViolation("force_mode speed limits exceed max_tcp_speed_mps / max_tcp_angular_speed_radps")
         lim.check_pose_matrix(task2base, "task2base")
         self._enqueue(fr.Mode.FORCE_MODE, [*pose_vector(task2base), *sel, *w, float(kind), *speeds], motion=False)

@@ -9,6 +9,7 @@ answered ``NOT_FOUND``, input names another client holds ``IN_USE``.
 from __future__ import annotations
 
 import struct
+from typing import Any
 
 RTDE_PORT = 30004
 HEADER = struct.Struct(">HB")
@@ -131,12 +132,12 @@ def pack(command: int, payload: bytes = b"") -> bytes:
     return HEADER.pack(HEADER.size + len(payload), command) + payload
 
 
-def flatten(types: list[str], values: list[object]) -> list[object]:
+def flatten(types: list[str], values: list[Any]) -> list[Any]:
     """Values of a recipe flattened for ``struct_of(types).pack`` (vectors spread out)."""
-    out: list[object] = []
+    out: list[Any] = []
     for t, v in zip(types, values, strict=True):
         if t.startswith("VECTOR"):
-            out.extend(v)  # type: ignore[call-overload]
+            out.extend(v)
         else:
             out.append(v)
     return out

@@ -74,7 +74,8 @@ class UrSettings(StrictModel):
     secondary_port: int = Field(30002, ge=1, le=65535)
     reverse_port: int = Field(50002, ge=0, le=65535, description="PC port the control script connects to (0: any)")
     pc_address: str | None = Field(None, description="the PC's IPv4 address as the robot sees it (default: auto)")
-    receive_timeout_ms: int = Field(20, ge=4, le=1000, description="the script brakes after this long without a command")
+    receive_timeout_ms: int = Field(20, ge=4, le=1000,
+                                    description="the script brakes after this long without a command")
     max_missed_periods: int = Field(3, ge=1, le=100, description="more missing RTDE periods is a fault")
     connect_timeout_s: float = Field(5.0, gt=0, le=60, description="bound of each connection step (s)")
     connect_attempts: int = Field(1, ge=1, le=10, description="connection attempts (backoff doubles from 0.5 s)")
@@ -218,7 +219,8 @@ class UrBackend:
             if len(items) < self._messages_seen:
                 self._messages_seen = 0
             for kind, text in items[self._messages_seen:]:
-                out.append(tm.Text("robot/controller_log", text, level="ERROR" if kind == "runtime exception" else "INFO"))
+                level = "ERROR" if kind == "runtime exception" else "INFO"
+                out.append(tm.Text("robot/controller_log", text, level=level))
             self._messages_seen = len(items)
         if tick % self._telemetry.every == 0 and self.robot.session.link is not None:
             h = self.robot.session.link.health
@@ -262,7 +264,7 @@ class UrBackendFactory:
     settings_model = UrSettings
 
     def create(self, settings: UrSettings | None, limits: LimitsSpec, seed: int) -> UrBackend:
-        return UrBackend(settings or UrSettings(), limits, seed)
+        return UrBackend(settings or UrSettings.model_validate({}), limits, seed)
 
     @staticmethod
     def check_rate(settings: UrSettings, rate_hz: float) -> str | None:

@@ -22,9 +22,9 @@ import psutil
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-from hardware.interface import MotionStatus, SafetyLimits  # noqa: E402
-from hardware.ur.robot import UrRobot  # noqa: E402
-from tests.ur.conftest import driver_config, start_emulator  # noqa: E402
+from hardware.interface import MotionStatus, SafetyLimits
+from hardware.ur.robot import UrRobot
+from tests.ur.conftest import driver_config, start_emulator
 
 
 def _cpu(procs: list[psutil.Process]) -> float:

@@ -99,7 +99,7 @@ def start_emulator(*args: str, camera: bool = False, rtde_30004: bool = False,
         cmd += ["--rtde-port", "30004"]
     if not camera:
         cmd.append("--no-camera")
-    log = open(log_path, "w")  # noqa: SIM115 - kept open for the subprocess's lifetime
+    log = open(log_path, "w")
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=REPO)
     deadline = time.monotonic() + timeout_s
     while not ports_file.exists():
@@ -129,9 +129,10 @@ def emulator() -> Iterator[EmulatorProcess]:
 def driver_config(emu: EmulatorProcess, **overrides: Any) -> Any:
     from hardware.ur.config import UrConfig
 
-    kwargs: dict[str, Any] = dict(host=emu.host, rtde_port=emu.ports["rtde"], dashboard_port=emu.ports["dashboard"],
-                                  primary_port=emu.ports["primary"], secondary_port=emu.ports["secondary"],
-                                  reverse_port=0, rt_priority=10)
+    p = emu.ports
+    kwargs: dict[str, Any] = {"host": emu.host, "rtde_port": p["rtde"], "dashboard_port": p["dashboard"],
+                              "primary_port": p["primary"], "secondary_port": p["secondary"],
+                              "reverse_port": 0, "rt_priority": 10}
     kwargs.update(overrides)
     return UrConfig(**kwargs)
 

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from hardware.interface import MotionStatus, SafetyLimits, StopCause
-from hardware.ur.link import OUTPUTS
 from hardware.ur.robot import UrRobot
 from hardware.ur.rtde_client import RtdeClient
 from tests.ur.conftest import TEST_HZ, EmulatorProcess, driver_config, start_emulator, wait_motion, wait_until

@@ -4,6 +4,7 @@ programs are refused with the line, and the runtime follows URScript's threads a
 from __future__ import annotations
 
 from collections.abc import Generator
+
 import pytest
 
 from hardware.ur.emulator.interpreter import REQUIRED, Builtin, Interpreter

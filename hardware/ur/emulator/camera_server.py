@@ -126,10 +126,10 @@ def _main(cfg_json: str, seed: int, host: str, port: int, fps: float, shared: An
 
 def _handler(frames: _Frames, intrinsics: bytes) -> type[BaseHTTPRequestHandler]:
     class Handler(BaseHTTPRequestHandler):
-        def log_message(self, format: str, *args: Any) -> None:  # noqa: A002
+        def log_message(self, format: str, *args: Any) -> None:
             pass
 
-        def do_GET(self) -> None:  # noqa: N802
+        def do_GET(self) -> None:
             if self.path.startswith("/intrinsics.json"):
                 self._send(200, "application/json", intrinsics)
             elif self.path.startswith("/frame.jpg"):

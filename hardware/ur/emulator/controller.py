@@ -98,7 +98,7 @@ class ControllerSettings:
     remote_control: bool = True
     force_limit_n: float = 200.0  # the controller's own protective-stop force
     seed: int = 0
-    cell: CellConfig = field(default_factory=CellConfig)
+    cell: CellConfig = field(default_factory=lambda: CellConfig.model_validate({}))
 
 
 class EmulatedController:

@@ -33,7 +33,7 @@ class ScriptRuntimeError(HardwareError):
         self.line, self.reason = line, message
 
 
-class Pose(list):  # type: ignore[type-arg]
+class Pose(list[float]):
     """A URScript pose ``p[x, y, z, rx, ry, rz]`` (metres, rotation vector in rad)."""
 
 
@@ -345,7 +345,8 @@ class Interpreter:
             return self._read(e.name, frame, e.line)
         if kind is ast.BinOp:
             if e.op == "and":
-                return self._truth(self._eval(e.left, frame), e.line) and self._truth(self._eval(e.right, frame), e.line)
+                left = self._truth(self._eval(e.left, frame), e.line)
+                return left and self._truth(self._eval(e.right, frame), e.line)
             if e.op == "or":
                 return self._truth(self._eval(e.left, frame), e.line) or self._truth(self._eval(e.right, frame), e.line)
             return _binop(e.op, self._eval(e.left, frame), self._eval(e.right, frame), e.line)

@@ -123,10 +123,13 @@ class Emulator:
         work = list(self.work_s)
         cyc = sorted(w[0] for w in work) or [0.0]
         pub = sorted(w[1] for w in work) or [0.0]
-        return {"cycle_ms_p50": round(cyc[len(cyc) // 2] * 1e3, 3), "cycle_ms_p99": round(cyc[int(len(cyc) * 0.99)] * 1e3, 3),
+        return {"cycle_ms_p50": round(cyc[len(cyc) // 2] * 1e3, 3),
+                "cycle_ms_p99": round(cyc[int(len(cyc) * 0.99)] * 1e3, 3),
                 "cycle_ms_max": round(cyc[-1] * 1e3, 3), "publish_ms_p50": round(pub[len(pub) // 2] * 1e3, 3),
-                "publish_ms_max": round(pub[-1] * 1e3, 3), "time_s": round(ctl.time_s, 4), "cycles": ctl.cycle_count, "overruns": self.overruns,
-                "late_cycles": self.late_cycles, "max_late_ms": round(self.max_late_s * 1e3, 1), "scheduling": self.scheduling, "program": ctl.program_name, "running": ctl.program_running,
+                "publish_ms_max": round(pub[-1] * 1e3, 3), "time_s": round(ctl.time_s, 4),
+                "cycles": ctl.cycle_count, "overruns": self.overruns,
+                "late_cycles": self.late_cycles, "max_late_ms": round(self.max_late_s * 1e3, 1),
+                "scheduling": self.scheduling, "program": ctl.program_name, "running": ctl.program_running,
                 "robot_mode": ctl.robot_mode, "safety_mode": ctl.safety_mode, "ports": vars(self.ports),
                 "faults": list(self.faults.history),
                 "rtde_clients": len(self.rtde.sessions)}
@@ -166,13 +169,13 @@ def _control_handler(emu: Emulator) -> type[BaseHTTPRequestHandler]:
     class Handler(BaseHTTPRequestHandler):
         """``GET /status``; ``GET|POST /fault/<kind>?key=value`` throws a fault switch."""
 
-        def log_message(self, format: str, *args: Any) -> None:  # noqa: A002 - quiet
+        def log_message(self, format: str, *args: Any) -> None:
             pass
 
-        def do_POST(self) -> None:  # noqa: N802 - http.server's naming
+        def do_POST(self) -> None:
             self.do_GET()
 
-        def do_GET(self) -> None:  # noqa: N802
+        def do_GET(self) -> None:
             url = urlparse(self.path)
             if url.path == "/status":
                 self._reply(200, emu.status())

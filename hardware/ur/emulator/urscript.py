@@ -149,7 +149,7 @@ def _line(tok: Any) -> int:
 
 
 @v_args(inline=True)
-class _ToAst(Transformer):  # type: ignore[type-arg]
+class _ToAst(Transformer):
     def number(self, tok: Token) -> Num:
         text = str(tok)
         return Num(_line(tok), float(text) if any(c in text for c in ".eE") else int(text))
@@ -192,7 +192,7 @@ class _ToAst(Transformer):  # type: ignore[type-arg]
     def pose(self, tok: Token, items: list[Any] | None) -> ListLit:
         return ListLit(_line(tok), items or [], pose=True)
 
-    def list(self, items: list[Any] | None) -> ListLit:
+    def list_lit(self, items: list[Any] | None) -> ListLit:
         return ListLit(getattr(items[0], "line", 0) if items else 0, items or [])
 
     def index(self, target: Any, idx: Any) -> Index:
