@@ -21,9 +21,9 @@ from collections.abc import Iterator
 from pydantic import BaseModel
 
 from executive.errors import Diagnostic
-from executive.params import unit_of
 from executive.mission import MissionSpec
-from executive.tree import Route, StateNode
+from executive.params import unit_of
+from executive.tree import ParallelNode, Route, Routes, SequenceNode, SkillNode, StateNode
 from executive.validation import close_matches
 from executive.yamlsrc import Locator
 
@@ -32,22 +32,25 @@ class _Checker:
     def __init__(self, locator: Locator) -> None:
         self.loc = locator
         self.diags: list[Diagnostic] = []
+        self.routes: dict[StateNode, dict[str, Route]] = {}
 
     def error(self, node: StateNode, sub: tuple[str, ...], message: str, key: bool = False) -> None:
         self.diags.append(self.loc.diag(node.key_path + sub, message, key=key))
 
     def what(self, node: StateNode) -> str:
-        if node.kind == "skill":
-            return f"skill '{node.spec.skill}' in {node.label}"  # type: ignore[attr-defined]
-        return f"{node.kind} state {node.label}"
+        if isinstance(node, SkillNode):
+            return f"skill '{node.spec.skill}' in {node.label}"
+        return f"{node.KIND} state {node.label}"
 
-    def routes(self, node: StateNode) -> None:
+    def wire(self, node: StateNode) -> None:
+        """Compute where each outcome of ``node`` leads (into ``self.routes``)."""
         parent = node.parent
         assert parent is not None
         outs = node.declared_outcomes()
-        siblings = list(parent.children) if parent.kind == "sequence" else []
-        parent_outs = list(parent.spec.outcomes)  # type: ignore[attr-defined]
+        siblings = list(parent.children) if isinstance(parent, SequenceNode) else []
+        parent_outs = list(parent.spec.outcomes)
         wired = node.spec.on
+        routes = self.routes.setdefault(node, {})
         for key in wired:
             if key not in outs and key != "preempted":
                 self.error(node, ("on", key), f"on: '{key}' is not an outcome of {self.what(node)}"
@@ -59,22 +62,22 @@ class _Checker:
             target = wired.get(outcome)
             if target is not None:
                 if target in siblings:
-                    node.routes[outcome] = Route("sibling", target)
+                    routes[outcome] = Route("sibling", target)
                 elif target in parent_outs:
-                    node.routes[outcome] = Route("parent", target)
+                    routes[outcome] = Route("parent", target)
                 else:
                     self.error(node, ("on", outcome),
                                f"on.{outcome}: target '{target}' of {self.what(node)} does not exist"
                                f"{close_matches(target, siblings + parent_outs)}; {targets}")
             elif outcome in parent_outs:
-                node.routes[outcome] = Route("parent", outcome)
+                routes[outcome] = Route("parent", outcome)
             elif outcome not in ("timeout", "preempted"):
                 self.error(node, ("on",) if wired else (),
                            f"outcome '{outcome}' of {self.what(node)} is not wired: add "
                            f"'{outcome}: <target>' to its 'on' ({targets})")
-        if "timeout" in outs and "timeout" not in node.routes:
-            if "failed" in node.routes:
-                node.routes["timeout"] = node.routes["failed"]
+        if "timeout" in outs and "timeout" not in routes:
+            if "failed" in routes:
+                routes["timeout"] = routes["failed"]
             else:
                 self.error(node, ("timeout_s",), f"timeout_s: {self.what(node)} can time out but 'timeout' "
                            f"leads nowhere: wire 'timeout' (or 'failed') in its 'on' ({targets})")
@@ -85,8 +88,8 @@ class _Checker:
                     self.error(node, ("retry", "on"), f"retry.on: '{outcome}' is not an outcome of "
                                f"{self.what(node)}; its outcomes: {', '.join(outs)}")
 
-    def sequence(self, node: StateNode) -> None:
-        initial = node.spec.initial  # type: ignore[attr-defined]
+    def sequence(self, node: SequenceNode) -> None:
+        initial = node.spec.initial
         if initial is not None and initial not in node.children:
             self.error(node, ("initial",), f"initial: state '{initial}' is not a child of {node.label}"
                        f"{close_matches(initial, node.children)}; children: {', '.join(node.children)}")
@@ -98,7 +101,7 @@ class _Checker:
         frontier = [start]
         while frontier:
             child = frontier.pop()
-            for route in child.routes.values():
+            for route in self.routes[child].values():
                 if route.kind == "sibling" and route.to not in seen:
                     seen.add(route.to)
                     frontier.append(node.children[route.to])
@@ -108,70 +111,118 @@ class _Checker:
                            f"{node.label} leads to it (the first state is '{start.name}')", key=True)
         self.reached(node, [node.children[n] for n in seen])
 
-    def parallel(self, node: StateNode) -> None:
-        outs = list(node.spec.outcomes)  # type: ignore[attr-defined]
-        for outcome in node.spec.interrupt_on or ():  # type: ignore[attr-defined]
+    def parallel(self, node: ParallelNode) -> None:
+        outs = list(node.spec.outcomes)
+        for outcome in node.spec.interrupt_on or ():
             if outcome not in outs:
                 self.error(node, ("interrupt_on",), f"interrupt_on: '{outcome}' is not an outcome of "
                            f"{node.label}; its outcomes: {', '.join(outs)}")
         self.reached(node, list(node.children.values()))
 
-    def reached(self, node: StateNode, children: list[StateNode]) -> None:
-        reached = {r.to for c in children for r in c.routes.values() if r.kind == "parent"}
-        for outcome in node.spec.outcomes:  # type: ignore[attr-defined]
+    def reached(self, node: SequenceNode | ParallelNode, children: list[StateNode]) -> None:
+        reached = {r.to for c in children for r in self.routes[c].values() if r.kind == "parent"}
+        for outcome in node.spec.outcomes:
             if outcome not in reached:
                 self.error(node, ("outcomes",), f"outcome '{outcome}' of {node.label} is declared "
                            "but no state in it leads to it")
 
 
-def _entry(node: StateNode) -> set[StateNode]:
-    if node.kind == "skill":
+def entry_leaves(node: StateNode) -> set[SkillNode]:
+    """Skill states entered when ``node`` is entered."""
+    if isinstance(node, SkillNode):
         return {node}
-    if node.kind == "parallel":
-        return set().union(*(_entry(r) for r in node.children.values()))
+    if isinstance(node, ParallelNode):
+        return set().union(*(entry_leaves(r) for r in node.children.values()))
+    assert isinstance(node, SequenceNode)
     first = node.initial_child()
-    return _entry(first) if first else set()
+    return entry_leaves(first) if first else set()
 
 
-def _follow(node: StateNode, outcome: str) -> set[StateNode]:
+def next_leaves(routes: Routes, node: StateNode, outcome: str) -> set[SkillNode]:
     """Skill states that may be entered next when ``node`` ends with ``outcome``."""
     parent = node.parent
     if parent is None:
         return set()
-    route = node.routes.get(outcome)
+    route = routes[node].get(outcome)
     if route is None:
-        return _follow(parent, "preempted") if outcome == "preempted" else set()
+        return next_leaves(routes, parent, "preempted") if outcome == "preempted" else set()
     if route.kind == "sibling":
-        return _entry(parent.children[route.to])
-    return _follow(parent, route.to)
+        return entry_leaves(parent.children[route.to])
+    return next_leaves(routes, parent, route.to)
 
 
-def check_blackboard(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
-    """May-written analysis: every read key has some writer that can run before the reader."""
-    leaves = list(root.leaves())
-    writes = {n: set(n.skill_cls.blackboard_writes(n.params)) for n in leaves}
-    reads = {n: set(n.skill_cls.blackboard_reads(n.params)) for n in leaves}
-    succ: dict[StateNode, set[StateNode]] = {}
-    for leaf in leaves:
-        nxt: set[StateNode] = set()
+def successors(root: StateNode, routes: Routes) -> dict[SkillNode, set[SkillNode]]:
+    """Skill state -> the skill states that may run right after it (retries included)."""
+    succ: dict[SkillNode, set[SkillNode]] = {}
+    for leaf in root.leaves():
+        nxt: set[SkillNode] = set()
         for outcome in leaf.declared_outcomes() + ("preempted",):
-            nxt |= _follow(leaf, outcome)
+            nxt |= next_leaves(routes, leaf, outcome)
         succ[leaf] = nxt
     for node in root.walk():
         if node.spec.retry is not None:
             for leaf in node.leaves():
-                succ[leaf] |= _entry(node)
-    concurrent: dict[StateNode, set[str]] = {leaf: set() for leaf in leaves}
+                succ[leaf] |= entry_leaves(node)
+    return succ
+
+
+def _leads_to(routes: Routes, node: StateNode, outcome: str) -> tuple[set[SkillNode], set[str]]:
+    """Skill states entered next, and root outcomes reached, when ``node`` ends with
+    ``outcome`` (a region's outcome continues as its parallel state's)."""
+    parent = node.parent
+    if parent is None:
+        return set(), {outcome}
+    route = routes[node].get(outcome)
+    if route is None:
+        return set(), set()
+    if route.kind == "sibling":
+        return entry_leaves(parent.children[route.to]), set()
+    return _leads_to(routes, parent, route.to)
+
+
+def succeeding_leaves(root: StateNode, routes: Routes, outcome: str = "succeeded") -> frozenset[SkillNode]:
+    """Skill states from which the mission can still end with the root ``outcome`` (following
+    every outcome but ``preempted``, retries included)."""
+    leaves = list(root.leaves())
+    nexts: dict[SkillNode, set[SkillNode]] = {leaf: set() for leaf in leaves}
+    good: set[SkillNode] = set()
+    for leaf in leaves:
+        for out in leaf.declared_outcomes():
+            entered, reached = _leads_to(routes, leaf, out)
+            nexts[leaf] |= entered
+            if outcome in reached:
+                good.add(leaf)
     for node in root.walk():
-        if node.kind == "parallel":
+        if node.spec.retry is not None:
+            for leaf in node.leaves():
+                nexts[leaf] |= entry_leaves(node)
+    changed = True
+    while changed:
+        changed = False
+        for leaf in leaves:
+            if leaf not in good and nexts[leaf] & good:
+                good.add(leaf)
+                changed = True
+    return frozenset(good)
+
+
+def check_blackboard(root: StateNode, routes: Routes, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
+    """May-written analysis: every read key has some writer that can run before the reader."""
+    leaves = list(root.leaves())
+    writes = {n: set(n.skill_cls.blackboard_writes(n.params)) for n in leaves if n.skill_cls and n.params}
+    reads = {n: set(n.skill_cls.blackboard_reads(n.params)) for n in leaves if n.skill_cls and n.params}
+    succ = successors(root, routes)
+    concurrent: dict[SkillNode, set[str]] = {leaf: set() for leaf in leaves}
+    for node in root.walk():
+        if isinstance(node, ParallelNode):
             for region in node.children.values():
                 others = set().union(*(writes[x] for r in node.children.values() if r is not region
                                        for x in r.leaves()))
                 for leaf in region.leaves():
                     concurrent[leaf] |= others
     initial = set(spec.blackboard)
-    before: dict[StateNode, set[str]] = {leaf: set(concurrent[leaf]) for leaf in leaves}
-    for leaf in _entry(root):
+    before: dict[SkillNode, set[str]] = {leaf: set(concurrent[leaf]) for leaf in leaves}
+    for leaf in entry_leaves(root):
         before[leaf] |= initial
     changed = True
     while changed:
@@ -188,7 +239,7 @@ def check_blackboard(root: StateNode, spec: MissionSpec, locator: Locator) -> li
             writers = [w.label for w in leaves if key in writes[w]]
             diags.append(locator.diag(
                 leaf.key_path + ("skill",),
-                f"state {leaf.label} (skill '{leaf.spec.skill}') reads blackboard key '{key}', but "  # type: ignore[attr-defined]
+                f"state {leaf.label} (skill '{leaf.spec.skill}') reads blackboard key '{key}', but "
                 f"no state that can run before it writes it (written by: {', '.join(writers) or 'no state'}; "
                 f"initial blackboard keys: {', '.join(sorted(initial)) or 'none'})"))
     return diags
@@ -229,22 +280,24 @@ def check_limits(root: StateNode, spec: MissionSpec, locator: Locator) -> list[D
                 word = "is not below" if unit == "N" else "exceeds"
                 diags.append(locator.diag(
                     leaf.key_path + ("params", *name.split(".")),
-                    f"state {leaf.label} (skill '{leaf.spec.skill}'): params.{name}: {value:g} {unit} {word} "  # type: ignore[attr-defined]
+                    f"state {leaf.label} (skill '{leaf.spec.skill}'): params.{name}: {value:g} {unit} {word} "
                     f"limits.{field} = {limit:g} {unit}; {why}"))
     return diags
 
 
-def check_tree(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
-    """Every semantic check; returns the problems found (empty when the tree is sound)."""
+def check_tree(root: SequenceNode, spec: MissionSpec, locator: Locator) -> tuple[Routes, list[Diagnostic]]:
+    """Every semantic check of the tree. Returns the routes (where each outcome of each state
+    leads) and the problems found (empty when the tree is sound)."""
     checker = _Checker(locator)
     for node in root.walk():
         if node.parent is not None:
-            checker.routes(node)
+            checker.wire(node)
     for node in root.walk():
-        if node.kind == "sequence":
+        if isinstance(node, SequenceNode):
             checker.sequence(node)
-        elif node.kind == "parallel":
+        elif isinstance(node, ParallelNode):
             checker.parallel(node)
+    routes = checker.routes
     if checker.diags:
-        return checker.diags
-    return check_limits(root, spec, locator) + check_blackboard(root, spec, locator)
+        return routes, checker.diags
+    return routes, check_limits(root, spec, locator) + check_blackboard(root, routes, spec, locator)

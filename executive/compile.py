@@ -1,21 +1,22 @@
 """Compile a checked mission into a python-statemachine 3.x ``StateChart`` class.
 
-The library owns the transition semantics (SCXML): sequences become compound states,
-parallel states become ``State.Parallel`` with one compound per region, outcomes become final
-states, and a state's outcome is signalled by the event ``done.state.<id>`` (compounds) or by
-an event the runner sends (skills: ``<id>.<outcome>``; timeouts: ``<id>.timeout``; retry
-waits: ``<id>.done``; preemption: ``preempt``). An exception raised while entering a skill
-state arrives as ``error.execution`` and follows that state's ``failed`` route.
+The library owns the transition semantics (SCXML): sequences become compound states, parallel
+states become ``State.Parallel`` with one compound per region, outcomes become final states,
+and a composite state's outcome is signalled by the library's ``done.state.<id>`` event. The
+runner signals a skill's outcome, a timeout or the end of a retry wait with events this module
+names, and preemption with ``preempt``. An exception raised while entering a skill state
+arrives as ``error.execution`` and follows that state's ``failed`` route.
 
-Identifiers inside the chart: ``s_<path>`` for states (path joined by ``__``), ``r_<path>`` for
-region wrappers, ``w_<path>`` for retry waits, ``f_<scope>___<outcome>`` for outcomes.
+Chart ids are opaque (``s3``, ``w3``, ``r4``, ``f7``): nothing outside this module builds or
+parses them. :class:`CompiledMission` carries the maps both ways (node -> id and event, id ->
+what it stands for), so state names may contain any character the loader accepts.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol
 
 from statemachine import State, StateChart
 from statemachine.exceptions import InvalidDefinition
@@ -23,292 +24,351 @@ from statemachine.state import NestedStateFactory
 
 from executive.errors import ChargehandError
 from executive.load import CheckedMission
-from executive.tree import StateNode
+from executive.skill import FAILED
+from executive.tree import ParallelNode, SequenceNode, SkillNode, StateNode
 
 PREEMPT_EVENT = "preempt"
+START_ERROR_EVENT = "error.execution"
 
 
 class StateStartError(ChargehandError):
-    """Raised from a state's enter callback so ``error.execution`` can be routed to it."""
+    """Raised into the chart (as ``error.execution``) when a skill's ``start()`` failed, so
+    the error is routed to that state only."""
 
-    def __init__(self, uid: str, cause: BaseException) -> None:
+    def __init__(self, chart_id: str, cause: BaseException) -> None:
         super().__init__(f"{type(cause).__name__}: {cause}")
-        self.uid = uid
+        self.chart_id = chart_id
         self.cause = cause
 
 
 class Hooks(Protocol):
-    """What the compiled chart calls back into (the runner)."""
+    """What the compiled chart calls back into (the runner's private adapter)."""
 
-    def entered(self, uid: str) -> None:
-        """A state (any kind, ``uid`` as in :func:`state_uid`) was entered."""
+    def entered(self, chart_id: str) -> None:
+        """A state, region or retry wait was entered."""
 
-    def exited(self, uid: str) -> None:
-        """A state was exited."""
+    def exited(self, chart_id: str) -> None:
+        """A state, region or retry wait was exited."""
 
-    def can_retry(self, uid: str) -> bool:
-        """True when the state ``uid`` has attempts left."""
+    def can_retry(self, chart_id: str) -> bool:
+        """True when the state ``chart_id`` has attempts left."""
 
     def final_entered(self, chart_id: str) -> None:
         """An outcome (final state) was entered."""
 
 
-def state_uid(node: StateNode) -> str:
-    return "s_" + "__".join(node.path)
+ChartKind = Literal["state", "wait", "region", "final"]
 
 
-def final_uid(scope: StateNode, outcome: str, region: bool = False) -> str:
-    prefix = ("r_" if region else "") + "__".join(scope.path)
-    return f"f_{prefix}___{outcome}" if prefix else f"f_{outcome}"
+@dataclass(frozen=True)
+class ChartState:
+    """What one chart id stands for.
+
+    Attributes:
+        kind: a mission ``state``, the retry ``wait`` of a state, the ``region`` wrapper of a
+            parallel state's child, or a ``final`` (an outcome of a scope).
+        node: the state (for a wait: the state it retries; for a region: the region's state;
+            for a final: the scope whose outcome it is, the root included).
+        outcome: the outcome of a final, else ``""``.
+        label: how people read it (``open_cover/touch``, ``open_cover/touch (retry wait)``,
+            ``insert/plug_in/done``, ``succeeded``).
+        scope_id: for a final, the chart id of the compound it completes (a sequence or a
+            region wrapper; ``""`` for the root's outcomes).
+    """
+
+    kind: ChartKind
+    node: StateNode
+    outcome: str
+    label: str
+    scope_id: str = ""
 
 
-def region_uid(node: StateNode) -> str:
-    return "r_" + "__".join(node.path)
+@dataclass(frozen=True)
+class EventInfo:
+    """What an event the runner sends means: ``node`` ended with ``outcome`` (a retry wait's
+    end has outcome ``"retry"``)."""
 
-
-def wait_uid(node: StateNode) -> str:
-    return "w_" + "__".join(node.path)
-
-
-def outcome_event(uid: str, outcome: str) -> str:
-    return f"{uid}.{outcome}"
+    node: StateNode
+    outcome: str
 
 
 @dataclass
 class CompiledMission:
-    """The chart class and the tables the runner needs.
+    """The chart class and the maps the runner needs (no string decoding anywhere).
 
     Attributes:
         chart_cls: the StateChart subclass (instantiate once per run).
-        nodes: state uid -> node.
-        waits: retry-wait uid -> the node it retries.
-        finals: final-state id -> (scope path, outcome); root finals have scope ``""``.
-        labels: chart id -> readable path (``open_cover/touch``, ``open_cover/touch (retry wait)``).
+        states: chart id -> what it stands for.
+        ids: state -> its chart id; wait_ids: retried state -> its wait's chart id.
+        outcome_events: (state, outcome) -> the event the runner sends when it ends so.
+        wait_done_events: retried state -> the event that ends its retry wait.
+        events: every event above -> what it means.
+        done_scopes: ``done.state.<id>`` event -> the chart id of the compound it completes
+            (the ``scope_id`` of that compound's finals).
+        order: chart ids in file order (for listing active states).
     """
 
     chart_cls: type[StateChart]
-    nodes: dict[str, StateNode] = field(default_factory=dict)
-    waits: dict[str, StateNode] = field(default_factory=dict)
-    finals: dict[str, tuple[str, str]] = field(default_factory=dict)
-    labels: dict[str, str] = field(default_factory=dict)
+    states: dict[str, ChartState] = field(default_factory=dict)
+    ids: dict[StateNode, str] = field(default_factory=dict)
+    wait_ids: dict[StateNode, str] = field(default_factory=dict)
+    outcome_events: dict[tuple[StateNode, str], str] = field(default_factory=dict)
+    wait_done_events: dict[StateNode, str] = field(default_factory=dict)
+    events: dict[str, EventInfo] = field(default_factory=dict)
+    done_scopes: dict[str, str] = field(default_factory=dict)
     order: list[str] = field(default_factory=list)
+
+    def label(self, chart_id: str) -> str:
+        """The readable label of a chart id (the id itself if unknown)."""
+        state = self.states.get(chart_id)
+        return state.label if state is not None else chart_id
+
+    def leaf_ids(self) -> frozenset[str]:
+        """Ids that can be leaves of the configuration: skill states, retry waits, outcomes."""
+        return frozenset(i for i, s in self.states.items()
+                         if (s.kind == "state" and isinstance(s.node, SkillNode)) or s.kind in ("wait", "final"))
+
+    def lane_labels(self) -> list[str]:
+        """Labels of every state a run's state lane can show: skill states, retry waits and
+        the mission's outcomes, in file order."""
+        return [self.states[i].label for i in self.order
+                if (self.states[i].kind == "state" and isinstance(self.states[i].node, SkillNode))
+                or self.states[i].kind == "wait"
+                or (self.states[i].kind == "final" and self.states[i].node.parent is None)]
 
 
 class _Compiler:
     def __init__(self, mission: CheckedMission, hooks: Hooks) -> None:
         self.mission = mission
+        self.routes = mission.routes
         self.hooks = hooks
         self.out = CompiledMission(chart_cls=StateChart)
-        self.states: dict[str, Any] = {}  # uid -> State (for transitions)
+        self.chart: dict[str, Any] = {}  # chart id -> State (for transitions)
+        # (owner, outcome, in a region wrapper) -> final id; a sequence that is a region has
+        # finals of its own (its outcomes) and finals in its wrapper (the parallel's outcomes)
+        self.finals: dict[tuple[StateNode, str, bool], str] = {}
+        self.region_ids: dict[StateNode, str] = {}
+        self._n = 0
+
+    def _new_id(self, prefix: str, kind: ChartKind, node: StateNode, label: str, outcome: str = "",
+                scope_id: str = "") -> str:
+        self._n += 1
+        chart_id = f"{prefix}{self._n}"
+        self.out.states[chart_id] = ChartState(kind, node, outcome, label, scope_id)
+        return chart_id
+
+    def _event(self, node: StateNode, outcome: str, chart_id: str) -> str:
+        event = f"{chart_id}.{outcome}"
+        self.out.outcome_events[(node, outcome)] = event
+        self.out.events[event] = EventInfo(node, outcome)
+        return event
 
     # -- callbacks -------------------------------------------------------------------------
-    def _enter(self, uid: str) -> Callable[..., None]:
+    def _callbacks(self, chart_id: str) -> tuple[Callable[..., None], Callable[..., None]]:
+        """The enter and exit callbacks of the chart state ``chart_id``."""
         hooks = self.hooks
 
         def enter(*_: Any, **__: Any) -> None:
-            hooks.entered(uid)
-
-        return enter
-
-    def _exit(self, uid: str) -> Callable[..., None]:
-        hooks = self.hooks
+            hooks.entered(chart_id)
 
         def exit_(*_: Any, **__: Any) -> None:
-            hooks.exited(uid)
+            hooks.exited(chart_id)
 
-        return exit_
+        return enter, exit_
 
     @staticmethod
-    def _final_active(chart_id: str) -> Callable[..., bool]:
+    def _active(chart_id: str) -> Callable[..., bool]:
         return lambda *_, machine, **__: chart_id in machine.configuration_values
 
-    def _retry_ok(self, uid: str, chart_id: str | None) -> Callable[..., bool]:
+    def _retry_ok(self, chart_id: str, final_id: str | None) -> Callable[..., bool]:
         hooks = self.hooks
-        if chart_id is None:
-            return lambda *_, **__: hooks.can_retry(uid)
-        return lambda *_, machine, **__: (chart_id in machine.configuration_values
-                                          and hooks.can_retry(uid))
-
-    def _final(self, fid: str, label: str) -> Any:
-        hooks = self.hooks
-
-        def enter(*_: Any, **__: Any) -> None:
-            hooks.final_entered(fid)
-
-        return State(label, final=True, enter=enter)
+        if final_id is None:
+            return lambda *_, **__: hooks.can_retry(chart_id)
+        return lambda *_, machine, **__: final_id in machine.configuration_values and hooks.can_retry(chart_id)
 
     @staticmethod
-    def _error_is(uid: str) -> Callable[..., bool]:
-        return lambda *_, error=None, **__: getattr(error, "uid", None) == uid
+    def _error_is(chart_id: str) -> Callable[..., bool]:
+        return lambda *_, error=None, **__: getattr(error, "chart_id", None) == chart_id
 
     # -- states ----------------------------------------------------------------------------
     def node(self, node: StateNode) -> Any:
         """The chart state for ``node`` (built recursively)."""
-        uid = state_uid(node)
-        self.out.nodes[uid] = node
-        self.out.labels[uid] = node.path_str
-        if node.kind == "skill":
-            state = State(node.path_str, enter=self._enter(uid), exit=self._exit(uid))
-        elif node.kind == "sequence":
-            attrs = self.scope_attrs(node, node.children.values(), region=False)
-            state = NestedStateFactory(uid, (State.Compound,), attrs, name=node.path_str,
-                                       enter=self._enter(uid), exit=self._exit(uid))
+        chart_id = self._new_id("s", "state", node, node.path_str)
+        self.out.ids[node] = chart_id
+        if isinstance(node, SkillNode):
+            for outcome in node.declared_outcomes():
+                self._event(node, outcome, chart_id)
+            enter, exit_ = self._callbacks(chart_id)
+            state = State(node.path_str, enter=enter, exit=exit_)
+        elif isinstance(node, SequenceNode):
+            attrs = self.scope_attrs(node, list(node.children.values()), region=None)
+            enter, exit_ = self._callbacks(chart_id)
+            state = NestedStateFactory(chart_id, (State.Compound,), attrs, name=node.path_str, enter=enter, exit=exit_)
+            self.out.done_scopes[f"done.state.{chart_id}"] = chart_id
         else:
-            attrs = {region_uid(r): self.region(node, r) for r in node.children.values()}
-            state = NestedStateFactory(uid, (State.Parallel,), attrs, name=node.path_str,
-                                       enter=self._enter(uid), exit=self._exit(uid))
-        self.states[uid] = state
+            assert isinstance(node, ParallelNode)
+            attrs = {}
+            for region in node.children.values():
+                region_id, region_state = self.region(node, region)
+                attrs[region_id] = region_state
+            enter, exit_ = self._callbacks(chart_id)
+            state = NestedStateFactory(chart_id, (State.Parallel,), attrs, name=node.path_str, enter=enter, exit=exit_)
+        if node.spec.timeout_s is not None:
+            self._event(node, "timeout", chart_id)
+        self.chart[chart_id] = state
         return state
 
-    def scope_attrs(self, scope: StateNode, children: Any, region: bool) -> dict[str, Any]:
-        """Children (each followed by its retry wait) and the outcome finals of a scope."""
+    def scope_attrs(self, scope: StateNode, kids: list[StateNode], region: StateNode | None) -> dict[str, Any]:
+        """Children (each followed by its retry wait) and the outcome finals of a scope (a
+        sequence, or a region of the parallel state ``scope``)."""
         attrs: dict[str, Any] = {}
-        kids = list(children)
-        first = scope.initial_child() if not region else kids[0]
+        first = kids[0] if region is not None or not isinstance(scope, SequenceNode) else scope.initial_child()
         for child in sorted(kids, key=lambda c: c is not first):
-            attrs[state_uid(child)] = self.node(child)
+            state = self.node(child)
+            attrs[self.out.ids[child]] = state
             if child.spec.retry is not None:
-                wuid = wait_uid(child)
-                self.out.waits[wuid] = child
-                self.out.labels[wuid] = f"{child.path_str} (retry wait)"
-                attrs[wuid] = self.states[wuid] = State(f"{child.path_str} (retry wait)",
-                                                        enter=self._enter(wuid), exit=self._exit(wuid))
-        outcomes = list(scope.spec.outcomes)  # type: ignore[attr-defined]
-        if region:  # a region gets finals only for the outcomes it can reach
-            reached = {r.to for r in kids[0].routes.values() if r.kind == "parent"}
+                wait_id = self._new_id("w", "wait", child, f"{child.path_str} (retry wait)")
+                self.out.wait_ids[child] = wait_id
+                event = f"{wait_id}.done"
+                self.out.wait_done_events[child] = event
+                self.out.events[event] = EventInfo(child, "retry")
+                enter, exit_ = self._callbacks(wait_id)
+                attrs[wait_id] = self.chart[wait_id] = State(f"{child.path_str} (retry wait)", enter=enter, exit=exit_)
+        outcomes = list(scope.own_outcomes())
+        owner = region if region is not None else scope
+        if region is not None:  # a region gets finals only for the outcomes it can reach
+            reached = {r.to for r in self.routes[region].values() if r.kind == "parent"}
             outcomes = [o for o in outcomes if o in reached]
+            scope_id = self.region_ids[region]
+        else:
+            scope_id = self.out.ids.get(scope, "")
         for outcome in outcomes:
-            fid = final_uid(scope if not region else kids[0], outcome, region)
-            attrs[fid] = self.states[fid] = self._final(fid, outcome)
-            scope_path = "/".join(kids[0].path) if region else scope.path_str
-            self.out.finals[fid] = (scope_path, outcome)
-            self.out.labels[fid] = f"{scope_path}/{outcome}" if scope_path else outcome
+            label = f"{owner.path_str}/{outcome}" if owner.path else outcome
+            final_id = self._new_id("f", "final", owner, label, outcome, scope_id)
+            self.finals[(owner, outcome, region is not None)] = final_id
+            attrs[final_id] = self.chart[final_id] = self._final(final_id, outcome)
         return attrs
 
-    def region(self, parallel: StateNode, node: StateNode) -> Any:
+    def _final(self, final_id: str, label: str) -> Any:
+        hooks = self.hooks
+
+        def enter(*_: Any, **__: Any) -> None:
+            hooks.final_entered(final_id)
+
+        return State(label, final=True, enter=enter)
+
+    def region(self, parallel: ParallelNode, node: StateNode) -> tuple[str, Any]:
         """A compound wrapping one region: the region's state, its retry wait, and finals for
-        the parallel state's outcomes."""
-        ruid = region_uid(node)
-        attrs = self.scope_attrs(parallel, [node], region=True)
-        self.out.labels[ruid] = f"{node.path_str} (region)"
-        state = NestedStateFactory(ruid, (State.Compound,), attrs, name=f"{node.path_str} (region)")
-        self.states[ruid] = state
-        return state
+        the parallel state's outcomes it can reach."""
+        region_id = self._new_id("r", "region", node, f"{node.path_str} (region)")
+        self.region_ids[node] = region_id
+        attrs = self.scope_attrs(parallel, [node], region=node)
+        state = NestedStateFactory(region_id, (State.Compound,), attrs, name=f"{node.path_str} (region)")
+        self.chart[region_id] = state
+        self.out.done_scopes[f"done.state.{region_id}"] = region_id
+        return region_id, state
 
     # -- transitions -----------------------------------------------------------------------
     def target(self, node: StateNode, outcome: str) -> Any:
-        route = node.routes[outcome]
+        route = self.routes[node][outcome]
         parent = node.parent
         assert parent is not None
         if route.kind == "sibling":
-            return self.states[state_uid(parent.children[route.to])]
-        if parent.kind == "parallel":
-            return self.states[final_uid(node, route.to, region=True)]
-        return self.states[final_uid(parent, route.to)]
+            return self.chart[self.out.ids[parent.children[route.to]]]
+        if isinstance(parent, ParallelNode):
+            return self.chart[self.finals[(node, route.to, True)]]
+        return self.chart[self.finals[(parent, route.to, False)]]
+
+    def _to(self, src: Any, node: StateNode, outcome: str, target: Any, events: Iterable[str],
+            final_id: str | None = None, extra: Callable[..., bool] | None = None) -> None:
+        """Transitions for ``node`` ending with ``outcome`` on each event: to the retry wait
+        first when the outcome is retried and attempts are left, else to ``target``."""
+        chart_id = self.out.ids[node]
+        conds = [c for c in (extra, self._active(final_id) if final_id else None) if c is not None]
+        for event in events:
+            if outcome in node.retry_outcomes():
+                retry = [c for c in (extra, self._retry_ok(chart_id, final_id)) if c is not None]
+                src.to(self.chart[self.out.wait_ids[node]], event=event, cond=retry)
+            src.to(target, event=event, **({"cond": conds} if conds else {}))
 
     def wire(self, node: StateNode) -> None:
-        uid = state_uid(node)
-        src = self.states[uid]
+        chart_id = self.out.ids[node]
+        src = self.chart[chart_id]
+        routes = self.routes[node]
         for outcome in node.declared_outcomes():
-            if outcome not in node.routes:
+            if outcome not in routes:
                 continue
-            tgt = self.target(node, outcome)
-            if outcome == "timeout":
-                events, cond = [outcome_event(uid, "timeout")], None
-            elif node.kind == "skill":
-                events, cond = [outcome_event(uid, outcome)], None
+            target = self.target(node, outcome)
+            if outcome == "timeout" or isinstance(node, SkillNode):
+                self._to(src, node, outcome, target, [self.out.outcome_events[(node, outcome)]])
             else:
-                events, cond = self.compound_events(node, outcome)
-            for event in events:
-                if outcome in node.retry_outcomes():
-                    src.to(self.states[wait_uid(node)], event=event, cond=self._retry_ok(uid, cond))
-                kwargs = {"cond": self._final_active(cond)} if cond else {}
-                src.to(tgt, event=event, **kwargs)
-            if node.kind == "skill" and outcome == "failed":
-                if "failed" in node.retry_outcomes():
-                    src.to(self.states[wait_uid(node)], event="error.execution",
-                           cond=[self._error_is(uid), self._retry_ok(uid, None)])
-                src.to(tgt, event="error.execution", cond=self._error_is(uid))
+                self._to(src, node, outcome, target, [f"done.state.{chart_id}"], self.finals[(node, outcome, False)])
+            if isinstance(node, SkillNode) and outcome == FAILED:
+                self._to(src, node, outcome, target, [START_ERROR_EVENT], extra=self._error_is(chart_id))
         self._preempt_and_wait(node, src)
 
     def _preempt_and_wait(self, node: StateNode, src: Any) -> None:
         """The preempt route of ``node`` (also taken from its retry wait) and the wait's
         way back into ``node``."""
-        wuid = wait_uid(node) if node.spec.retry is not None else None
-        if "preempted" in node.routes:
+        wait_id = self.out.wait_ids.get(node)
+        if "preempted" in self.routes[node]:
             target = self.target(node, "preempted")
             src.to(target, event=PREEMPT_EVENT)
-            if wuid is not None:
-                self.states[wuid].to(target, event=PREEMPT_EVENT)
-        if wuid is not None:
-            self.states[wuid].to(src, event=outcome_event(wuid, "done"))
+            if wait_id is not None:
+                self.chart[wait_id].to(target, event=PREEMPT_EVENT)
+        if wait_id is not None:
+            self.chart[wait_id].to(src, event=self.out.wait_done_events[node])
 
-    def compound_events(self, node: StateNode, outcome: str) -> tuple[list[str], str | None]:
-        """Events (and the final that must be active) meaning ``node`` ended with ``outcome``."""
-        uid = state_uid(node)
-        if node.kind == "sequence":
-            return [f"done.state.{uid}"], final_uid(node, outcome)
-        raise AssertionError("parallel outcomes are wired by wire_parallel")
-
-    def wire_parallel(self, node: StateNode) -> None:
+    def wire_parallel(self, node: ParallelNode) -> None:
         """Completion rules of a parallel state (``done_when``, ``interrupt_on``)."""
-        uid = state_uid(node)
-        src = self.states[uid]
-        spec = node.spec
-        outcomes = list(spec.outcomes)  # type: ignore[attr-defined]
-        early = outcomes if spec.done_when == "first" else (  # type: ignore[attr-defined]
-            spec.interrupt_on if spec.interrupt_on is not None  # type: ignore[attr-defined]
-            else [o for o in outcomes if o == "failed"])
+        chart_id = self.out.ids[node]
+        src = self.chart[chart_id]
+        routes = self.routes[node]
+        outcomes = list(node.spec.outcomes)
+        early = node.early_outcomes()
         for outcome in outcomes:
-            if outcome not in node.routes:
+            if outcome not in routes:
                 continue
-            tgt = self.target(node, outcome)
+            target = self.target(node, outcome)
             for region in node.children.values():
-                fid = final_uid(region, outcome, region=True)
-                if outcome in early and fid in self.states:
-                    event = f"done.state.{region_uid(region)}"
-                    if outcome in node.retry_outcomes():
-                        src.to(self.states[wait_uid(node)], event=event, cond=self._retry_ok(uid, fid))
-                    src.to(tgt, event=event, cond=self._final_active(fid))
-            if spec.done_when == "all":  # type: ignore[attr-defined]
-                cond = self._all_done_is(node, outcome, outcomes)
-                if outcome in node.retry_outcomes():
-                    src.to(self.states[wait_uid(node)], event=f"done.state.{uid}",
-                           cond=[cond, self._retry_ok(uid, None)])
-                src.to(tgt, event=f"done.state.{uid}", cond=cond)
-        if "timeout" in node.routes:
-            event = outcome_event(uid, "timeout")
-            if "timeout" in node.retry_outcomes():
-                src.to(self.states[wait_uid(node)], event=event, cond=self._retry_ok(uid, None))
-            src.to(self.target(node, "timeout"), event=event)
+                final_id = self.finals.get((region, outcome, True))
+                if outcome in early and final_id is not None:
+                    self._to(src, node, outcome, target, [f"done.state.{self.region_ids[region]}"], final_id)
+            if node.spec.done_when == "all":
+                self._to(src, node, outcome, target, [f"done.state.{chart_id}"],
+                         extra=self._all_done_is(node, outcome, outcomes))
+        if "timeout" in routes:
+            self._to(src, node, "timeout", self.target(node, "timeout"),
+                     [self.out.outcome_events[(node, "timeout")]])
         self._preempt_and_wait(node, src)
 
-    def _all_done_is(self, node: StateNode, outcome: str, order: list[str]) -> Callable[..., bool]:
+    def _all_done_is(self, node: ParallelNode, outcome: str, order: list[str]) -> Callable[..., bool]:
         """True when, all regions being final, ``outcome`` is the first in ``order`` reached."""
-        finals = [(o, final_uid(r, o, region=True)) for r in node.children.values() for o in order]
+        finals = [(o, self.finals[(r, o, True)]) for r in node.children.values() for o in order
+                  if (r, o, True) in self.finals]
 
         def cond(*_: Any, machine: Any, **__: Any) -> bool:
             active = machine.configuration_values
-            reached = {o for o, fid in finals if fid in active}
+            reached = {o for o, final_id in finals if final_id in active}
             return next((o for o in order if o in reached), None) == outcome
 
         return cond
 
     def build(self) -> CompiledMission:
         root = self.mission.root
-        attrs = self.scope_attrs(root, root.children.values(), region=False)
+        attrs = self.scope_attrs(root, list(root.children.values()), region=None)
         for node in root.walk():
             if node is root:
                 continue
-            if node.kind == "parallel":
+            if isinstance(node, ParallelNode):
                 self.wire_parallel(node)
             else:
                 self.wire(node)
-        if "failed" in root.spec.outcomes:  # type: ignore[attr-defined]
+        if (root, FAILED, False) in self.finals:
             # Safety net: an error nobody claims (a bug, not a skill) ends the mission as failed.
+            failed = self.chart[self.finals[(root, FAILED, False)]]
             for child in root.children.values():
-                self.states[state_uid(child)].to(self.states[final_uid(root, "failed")],
-                                                 event="error.execution")
+                self.chart[self.out.ids[child]].to(failed, event=START_ERROR_EVENT)
         self.out.order = self._document_order(root)
         clash = [k for k in attrs if hasattr(StateChart, k)]
         if clash:
@@ -321,27 +381,27 @@ class _Compiler:
                                   f"compiled mission: {exc}") from exc
         return self.out
 
-
     def _document_order(self, root: StateNode) -> list[str]:
         """Chart ids in file order: each state, then its retry wait, then its scope's finals."""
         order: list[str] = []
 
-        def visit(scope: StateNode, region: bool) -> None:
-            kids = list(scope.children.values()) if not region else [scope]
-            for child in kids:
-                order.append(state_uid(child))
-                if child.kind == "parallel":
-                    for r in child.children.values():
-                        order.append(region_uid(r))
-                        visit(r, region=True)
-                elif child.kind == "sequence":
-                    visit(child, region=False)
-                if child.spec.retry is not None:
-                    order.append(wait_uid(child))
-            order.extend(f for f, (path, _) in self.out.finals.items()
-                         if path == ("/".join(kids[0].path) if region else scope.path_str))
+        def finals_of(owner: StateNode, region: bool) -> list[str]:
+            return [f for (o, _, r), f in self.finals.items() if o is owner and r is region]
 
-        visit(root, region=False)
+        def visit(kids: Iterable[StateNode], owner: StateNode, region: bool) -> None:
+            for child in kids:
+                order.append(self.out.ids[child])
+                if isinstance(child, ParallelNode):
+                    for reg in child.children.values():
+                        order.append(self.region_ids[reg])
+                        visit([reg], reg, True)
+                elif isinstance(child, SequenceNode):
+                    visit(child.children.values(), child, False)
+                if child in self.out.wait_ids:
+                    order.append(self.out.wait_ids[child])
+            order.extend(finals_of(owner, region))
+
+        visit(root.children.values(), root, False)
         return order
 
 

@@ -17,10 +17,18 @@ from typing import Any
 from pydantic import BaseModel
 
 from executive.errors import Diagnostic, MissionError
-from executive.mission import KIND_KEYS, NAME_PATTERN, STATE_KINDS, MissionSpec, SkillStateSpec
+from executive.mission import (
+    KIND_KEYS,
+    NAME_PATTERN,
+    STATE_KINDS,
+    MissionSpec,
+    ParallelSpec,
+    SequenceSpec,
+    SkillStateSpec,
+)
 from executive.overrides import apply_overrides
 from executive.registry import Registry
-from executive.tree import StateNode
+from executive.tree import CompositeNode, ParallelNode, Routes, SequenceNode, SkillNode, StateNode
 from executive.validation import close_matches, describe_value, validate_model
 from executive.yamlsrc import KeyPath, Locator, load_yaml, parse_yaml
 
@@ -34,16 +42,22 @@ class CheckedMission:
     Attributes:
         spec: the validated top-level sections.
         root: the state tree (skill classes and params resolved).
+        routes: where every outcome of every state below the root leads.
         file: where it was read from.
         backend_settings: the selected backend's validated settings model.
         locator: positions in the file (for messages at run time).
+        text_sha256: SHA-256 of the mission file's text ("" for text given directly).
+        overrides: the ``--set`` style overrides applied, as given.
     """
 
     spec: MissionSpec
-    root: StateNode
+    root: SequenceNode
+    routes: Routes
     file: str
     backend_settings: BaseModel | None
     locator: Locator
+    text_sha256: str = ""
+    overrides: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -61,14 +75,14 @@ class _Loader:
         self.diags.append(self.loc.diag(path, message, key=key))
 
     def check_name(self, name: Any, key_path: KeyPath, what: str) -> bool:
-        if not isinstance(name, str) or not _NAME_RE.match(name) or "__" in name:
-            self.error(key_path, f"{what} name: expected lower snake case (a-z, 0-9, single _; "
+        if not isinstance(name, str) or not _NAME_RE.match(name):
+            self.error(key_path, f"{what} name: expected lower snake case (a-z, 0-9, _; "
                                  f"starting with a letter), found {describe_value(name)}", key=True)
             return False
         return True
 
     def state(self, raw: Any, name: str, path: tuple[str, ...], key_path: KeyPath,
-              parent: StateNode | None) -> StateNode | None:
+              parent: CompositeNode | None) -> StateNode | None:
         label = f"'{'/'.join(path)}'" if path else "the root state"
         if not isinstance(raw, dict):
             self.error(key_path, f"state {label}: expected a mapping with 'skill', 'states' or "
@@ -91,27 +105,33 @@ class _Loader:
         if spec is None:
             if kind == "skill" and isinstance(raw.get("skill"), str):
                 # Check the parameters too, so one run reports as much as possible.
-                self.skill(StateNode(name, path, kind, SkillStateSpec.model_construct(
+                self.skill(SkillNode(name, path, SkillStateSpec.model_construct(
                     skill=raw["skill"], params=raw.get("params") or {}), key_path, parent))
             return None
-        node = StateNode(name, path, kind, spec, key_path, parent)  # type: ignore[arg-type]
-        if kind == "skill":
-            self.skill(node)
+        if isinstance(spec, SkillStateSpec):
+            leaf = SkillNode(name, path, spec, key_path, parent)
+            self.skill(leaf)
+            return leaf
+        if isinstance(spec, SequenceSpec):
+            composite: CompositeNode = SequenceNode(name, path, spec, key_path, parent)
+            field, children = "states", spec.states
         else:
-            field = "states" if kind == "sequence" else "parallel"
-            for child_name, child_raw in getattr(spec, field).items():
-                child_key = key_path + (field, child_name)
-                if not self.check_name(child_name, child_key, "state"):
-                    continue
-                child = self.state(child_raw, child_name, path + (child_name,), child_key, node)
-                if child is not None:
-                    node.children[child_name] = child
-        for outcome in getattr(spec, "outcomes", ()):
+            assert isinstance(spec, ParallelSpec)
+            composite = ParallelNode(name, path, spec, key_path, parent)
+            field, children = "parallel", spec.parallel
+        for child_name, child_raw in children.items():
+            child_key = key_path + (field, child_name)
+            if not self.check_name(child_name, child_key, "state"):
+                continue
+            child = self.state(child_raw, child_name, path + (child_name,), child_key, composite)
+            if child is not None:
+                composite.children[child_name] = child
+        for outcome in composite.spec.outcomes:
             self.check_name(outcome, key_path + ("outcomes",), "outcome")
-        return node
+        return composite
 
-    def skill(self, node: StateNode) -> None:
-        name = node.spec.skill  # type: ignore[attr-defined]
+    def skill(self, node: SkillNode) -> None:
+        name = node.spec.skill
         if name not in self.skills.entries:
             if name in self.skills.broken:
                 msg = f"skill '{name}' is installed but failed to load: {self.skills.broken[name]}"
@@ -123,7 +143,7 @@ class _Loader:
             return
         cls = self.skills.entries[name]
         node.skill_cls = cls
-        params, diags = validate_model(cls.Params, node.spec.params, self.loc,  # type: ignore[attr-defined]
+        params, diags = validate_model(cls.Params, node.spec.params, self.loc,
                                        node.key_path + ("params",), f"state {node.label} (skill '{name}')",
                                        prefix="params.", noun="parameter", context=self.context)
         self.diags += diags
@@ -164,8 +184,13 @@ def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
     return settings
 
 
+def _override_text(entry: str | tuple[str, str]) -> str:
+    return entry if isinstance(entry, str) else entry[0]
+
+
 def check_mission(raw: Any, locator: Locator, skills: Registry[Any],
-                  backends: Registry[Any] | None = None) -> CheckedMission:
+                  backends: Registry[Any] | None = None,
+                  overrides: Sequence[str | tuple[str, str]] = ()) -> CheckedMission:
     """Validate parsed mission data. Raises MissionError with every problem found."""
     from executive.checks import check_tree
 
@@ -188,19 +213,22 @@ def check_mission(raw: Any, locator: Locator, skills: Registry[Any],
     for key in spec.blackboard:
         loader.check_name(key, ("blackboard", key), "blackboard key")
     root = loader.state(spec.root, spec.name, (), ("root",), None)
+    routes: Routes = {}
     if root is not None:
-        if root.kind != "sequence":
+        if not isinstance(root, SequenceNode):
             loader.error(("root",), f"root: expected a sequence state (with 'states' and "
-                                    f"'outcomes'), found a {root.kind} state")
-        for key in ("on", "retry", "timeout_s"):
+                                    f"'outcomes'), found a {root.KIND} state")
+        for key in ("on", "retry"):
             if key in spec.root:
                 loader.error(("root", key), f"root: the root state takes no '{key}' (it has no "
                                             "siblings to go to); put it on a child state", key=True)
-        if not loader.diags:
-            loader.diags += check_tree(root, spec, locator)
-    if loader.diags or root is None:
+        if not loader.diags and isinstance(root, SequenceNode):
+            routes, diags = check_tree(root, spec, locator)
+            loader.diags += diags
+    if loader.diags or not isinstance(root, SequenceNode):
         raise MissionError(loader.diags)
-    return CheckedMission(spec, root, locator.file, settings, locator)
+    return CheckedMission(spec, root, routes, locator.file, settings, locator,
+                          text_sha256=locator.sha256, overrides=tuple(_override_text(o) for o in overrides))
 
 
 def load_mission(path: str | Path, skills: Registry[Any], backends: Registry[Any] | None = None,
@@ -211,7 +239,7 @@ def load_mission(path: str | Path, skills: Registry[Any], backends: Registry[Any
     """
     raw, locator = load_yaml(path)
     raw = apply_overrides(raw, locator, overrides)
-    return check_mission(raw, locator, skills, backends)
+    return check_mission(raw, locator, skills, backends, overrides)
 
 
 def load_mission_text(text: str, file: str, skills: Registry[Any],
@@ -220,4 +248,4 @@ def load_mission_text(text: str, file: str, skills: Registry[Any],
     """Same as :func:`load_mission` for YAML text; ``file`` names it in messages."""
     raw, locator = parse_yaml(text, file)
     raw = apply_overrides(raw, locator, overrides)
-    return check_mission(raw, locator, skills, backends)
+    return check_mission(raw, locator, skills, backends, overrides)

@@ -54,7 +54,7 @@ class LimitsSpec(Strict):
     max_tcp_accel_mps2: float = param(1.0, unit="m/s^2", gt=0, le=10.0, doc="largest commanded TCP acceleration")
     max_tcp_angular_speed_radps: float = param(1.0, unit="rad/s", gt=0, le=3.2, doc="largest TCP angular speed")
     max_joint_speed_radps: float = param(1.0, unit="rad/s", gt=0, le=3.2, doc="largest joint speed")
-    workspace_m: WorkspaceSpec = Field(default_factory=WorkspaceSpec, description="allowed TCP box (m)")
+    workspace_m: WorkspaceSpec = Field(default_factory=lambda: WorkspaceSpec(), description="allowed TCP box (m)")
 
 
 class RobotSpec(Strict):
@@ -116,8 +116,8 @@ class MissionSpec(Strict):
     name: str = Field(pattern=NAME_PATTERN, description="mission name (lower snake case)")
     version: int | str = Field(description="the mission's own version")
     description: str = Field("", description="free text")
-    robot: RobotSpec = Field(default_factory=RobotSpec)
-    limits: LimitsSpec = Field(default_factory=LimitsSpec)
+    robot: RobotSpec = Field(default_factory=lambda: RobotSpec())
+    limits: LimitsSpec = Field(default_factory=lambda: LimitsSpec())
     blackboard: dict[str, Any] = Field(default_factory=dict, description="initial blackboard values")
     root: dict[str, Any] = Field(description="the root sequence state")
 
@@ -130,11 +130,3 @@ STATE_KINDS: dict[str, type[StateBase]] = {
 """Kind of a state -> its model. The kind is told by the key present: skill, states, parallel."""
 
 KIND_KEYS = {"skill": "skill", "states": "sequence", "parallel": "parallel"}
-
-IMPLICIT_OUTCOMES = ("failed", "timeout", "preempted")
-"""Outcomes any state may produce besides its declared ones. Unwired, ``failed`` and
-``preempted`` go to the enclosing state's outcome of the same name; ``timeout`` (only with
-``timeout_s``) goes where ``failed`` goes."""
-
-TERMINAL_OUTCOMES = ("succeeded", "failed", "aborted", "preempted")
-"""Conventional outcome names; the root's ``succeeded`` means exit code 0."""

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from executive.errors import Diagnostic, MissionError
+from executive.yaml12 import MAX_VALUE_BYTES
 from executive.yamlsrc import KeyPath, Locator, parse_yaml
 
 TOP_LEVEL = ("name", "version", "description", "robot", "limits", "blackboard", "root")
@@ -32,7 +33,7 @@ def _state_children(state: Any) -> dict[str, Any] | None:
 def resolve_path(raw: dict[str, Any], dotted: str) -> KeyPath:
     """Turn ``a.b.c`` into a key path in the raw document. Raises ValueError when a state
     name in it does not exist."""
-    parts = [p for p in dotted.split(".")]
+    parts = dotted.split(".")
     if not all(parts):
         raise ValueError(f"expected a dotted key path like 'limits.max_force_n', found '{dotted}'")
     if parts[0] in TOP_LEVEL:
@@ -42,7 +43,7 @@ def resolve_path(raw: dict[str, Any], dotted: str) -> KeyPath:
     i = 0
     while i < len(parts):
         children = _state_children(state)
-        if children is None or parts[i] not in children:
+        if children is None or parts[i] not in children or not isinstance(state, dict):
             break
         field = "states" if isinstance(state.get("states"), dict) else "parallel"
         path += (field, parts[i])
@@ -88,7 +89,11 @@ def apply_overrides(raw: Any, locator: Locator, overrides: Sequence[str | tuple[
         if not sep or not key.strip():
             diags.append(Diagnostic(where, 0, 0, "expected key.path=value, found no '='"))
             continue
-        try:  # the same YAML rules as the file (YAML 1.2 booleans, no cycles)
+        if len(text.encode("utf-8", "surrogatepass")) > MAX_VALUE_BYTES:
+            diags.append(Diagnostic(where, 0, 0, f"expected a value of at most {MAX_VALUE_BYTES} bytes, "
+                                                 f"found {len(text)} characters"))
+            continue
+        try:  # the same YAML rules as the file (YAML 1.2 core schema, the same limits, no cycles)
             value = parse_yaml(text, where)[0] if text.strip() else ""
         except MissionError as exc:
             reason = "; ".join(d.message for d in exc.diagnostics)

@@ -19,11 +19,10 @@ overridden by the type's own bound).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, get_args
-
-import math
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo
 from pydantic.fields import FieldInfo
@@ -54,8 +53,8 @@ def param(default: Any = _MISSING, *, unit: str = "", doc: str = "", **constrain
     return Field(default, description=doc or None, **constraints)
 
 
-def _unit(unit: str, **bounds: float) -> Any:
-    return Field(json_schema_extra={"unit": unit}, **bounds)
+def _unit(unit: str, *, gt: float | None = None, ge: float | None = None, le: float | None = None) -> Any:
+    return Field(json_schema_extra={"unit": unit}, gt=gt, ge=ge, le=le)
 
 
 SpeedMps = Annotated[float, _unit("m/s", gt=0, le=1.0)]

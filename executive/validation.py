@@ -11,7 +11,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
@@ -43,7 +43,7 @@ def close_matches(word: str, choices: Iterable[str]) -> str:
     return f" (did you mean {' or '.join(repr(f) for f in found)}?)" if found else ""
 
 
-def _expected(err: dict[str, Any], unit: str) -> str:
+def _expected(err: Mapping[str, Any], unit: str) -> str:
     kind = err["type"]
     ctx = err.get("ctx") or {}
     u = f" {unit}" if unit else ""

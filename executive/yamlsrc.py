@@ -1,49 +1,33 @@
 """YAML loading that keeps line and column of every key and value.
 
-``load_yaml`` reads a document with PyYAML's safe loader (no object construction from tags)
-and returns the plain Python value plus a :class:`Locator` that maps a key path such as
+``load_yaml`` reads a document with PyYAML's safe loader (no object construction from tags) and
+the YAML 1.2 core schema (:mod:`executive.yaml12`: only ``true``/``false`` are booleans, so
+``on:`` stays a key; ``1e9`` is a number), bounded in size, nodes, alias expansion and depth. It
+returns the plain Python value plus a :class:`Locator` that maps a key path such as
 ``("root", "states", "approach", "params", "speed_mps")`` to its position in the file.
-Duplicate mapping keys, which PyYAML silently merges, are reported as errors.
+Duplicate mapping keys, which PyYAML silently merges, are reported as errors, and so are tags
+on mappings and sequences (``!!set``, ``!!python/object/apply``).
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import re
-
 import yaml
-from yaml.constructor import SafeConstructor
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from executive.errors import Diagnostic, MissionError
+from executive.yaml12 import MAX_FILE_BYTES, Yaml12Constructor, Yaml12Loader, Yaml12PyLoader, scan_limits
 
 KeyPath = tuple[Any, ...]
-
-
-class MissionLoader(yaml.SafeLoader):
-    """PyYAML's safe loader with YAML 1.2 booleans: only ``true``/``false`` are booleans, so
-    ``on:`` (the outcome map), ``yes``, ``no`` and ``off`` stay strings."""
-
-
-MissionLoader.yaml_implicit_resolvers = {
-    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:bool"]
-    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-MissionLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
-
-
-class _Constructor(SafeConstructor):
-    """Booleans by YAML 1.2: the safe constructor maps 'on'/'yes' to True otherwise."""
-
-    def construct_yaml_bool(self, node: Any) -> bool:
-        return str(self.construct_scalar(node)).lower() == "true"
-
-
-_Constructor.add_constructor("tag:yaml.org,2002:bool", _Constructor.construct_yaml_bool)
+MissionLoader = Yaml12Loader
+"""The loader of mission files (YAML 1.2 core schema), for ``yaml.load(text, Loader=...)``."""
+_PLAIN_TAGS = {MappingNode: "tag:yaml.org,2002:map", SequenceNode: "tag:yaml.org,2002:seq"}
 
 
 @dataclass(frozen=True)
@@ -67,6 +51,7 @@ class Locator:
     file: str
     key_marks: dict[KeyPath, Mark] = field(default_factory=dict)
     value_marks: dict[KeyPath, Mark] = field(default_factory=dict)
+    sha256: str = ""
 
     def mark(self, path: KeyPath, *, key: bool = False) -> Mark:
         """Best position for ``path``: the key or the value, or the nearest known ancestor."""
@@ -103,7 +88,7 @@ def _mark(node: Node) -> Mark:
 class _Builder:
     def __init__(self, locator: Locator) -> None:
         self.loc = locator
-        self.constructor = _Constructor()
+        self.constructor = Yaml12Constructor()
         self.errors: list[Diagnostic] = []
         self._open: set[int] = set()  # nodes being built: an alias back into one is a cycle
 
@@ -113,6 +98,12 @@ class _Builder:
             m = _mark(node)
             raise MissionError([Diagnostic(self.loc.file, m.line, m.col,
                                            "expected a finite document, found an alias that contains itself")])
+        plain = _PLAIN_TAGS.get(type(node))
+        if plain is not None and node.tag != plain:
+            m = _mark(node)
+            raise MissionError([Diagnostic(self.loc.file, m.line, m.col,
+                                           f"expected a plain {'mapping' if plain.endswith('map') else 'list'}, "
+                                           f"found one tagged '{node.tag}' (tags are not allowed)")])
         if isinstance(node, MappingNode):
             self._open.add(id(node))
             try:
@@ -165,9 +156,13 @@ def parse_yaml(text: str, file: str) -> tuple[Any, Locator]:
 
     Raises MissionError (with line and column) on syntax errors and duplicate keys.
     """
-    locator = Locator(file)
+    locator = Locator(file, sha256=hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest())
+    scan_limits(text, file)
     try:
-        node = yaml.compose(text, Loader=MissionLoader)
+        try:
+            node = yaml.compose(text, Loader=Yaml12Loader)
+        except yaml.MarkedYAMLError:
+            node = yaml.compose(text, Loader=Yaml12PyLoader)  # for its clearer message (or no error)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (0, 0)
@@ -190,13 +185,47 @@ def parse_yaml(text: str, file: str) -> tuple[Any, Locator]:
     return value, locator
 
 
-def load_yaml(path: str | Path) -> tuple[Any, Locator]:
-    """Read and parse a YAML file. Raises MissionError when it cannot be read or parsed."""
-    p = Path(path)
+def read_text_file(path: str | Path, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The UTF-8 text of a regular file of at most ``max_bytes``. Raises MissionError naming the
+    file otherwise (a FIFO, ``/dev/zero`` or a directory is refused before it is read, so
+    nothing hangs). Blocks on file I/O only."""
+    name = str(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        fd = os.open(name, os.O_RDONLY | os.O_NONBLOCK)
     except OSError as exc:
-        raise MissionError([Diagnostic(str(path), 0, 0, f"cannot read file: {exc.strerror}")]) from None
+        raise MissionError([Diagnostic(name, 0, 0, f"cannot read file: {exc.strerror}")]) from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise MissionError([Diagnostic(name, 0, 0, "expected a regular file, found "
+                                           f"{_file_kind(info.st_mode)}")])
+        if info.st_size > max_bytes:
+            raise MissionError([Diagnostic(name, 0, 0, f"expected a file of at most {max_bytes} bytes, "
+                                                       f"found {info.st_size} bytes")])
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            data = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise MissionError([Diagnostic(name, 0, 0, f"cannot read file: {exc.strerror}")]) from None
+    finally:
+        os.close(fd)
+    if len(data) > max_bytes:
+        raise MissionError([Diagnostic(name, 0, 0, f"expected a file of at most {max_bytes} bytes, found more")])
+    try:
+        return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise MissionError([Diagnostic(str(path), 0, 0, f"expected UTF-8 text: {exc.reason}")]) from None
-    return parse_yaml(text, str(path))
+        raise MissionError([Diagnostic(name, 0, 0, f"expected UTF-8 text: {exc.reason} at byte {exc.start}")]) from None
+
+
+def _file_kind(mode: int) -> str:
+    for test, what in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a pipe (FIFO)"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return what
+    return "a special file"
+
+
+def load_yaml(path: str | Path) -> tuple[Any, Locator]:
+    """Read and parse a YAML file (see :func:`read_text_file` and :func:`parse_yaml`).
+    Raises MissionError when it cannot be read or parsed."""
+    return parse_yaml(read_text_file(path), str(path))

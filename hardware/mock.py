@@ -98,38 +98,46 @@ class MockRobot(EngineRobot):
 
     def step(self, dt_s: float) -> None:
         """Advance time by ``dt_s`` (> 0): move the setpoint, update the wrench, check the
-        force guard and the protective-stop limits once. Blocks for ~50 us."""
+        force guard and the protective-stop limits. With a wall (the only source of force) they
+        are checked along the period at the mock's "physics rate" (every ``PHYSICS_DT_S``, on
+        the TCP interpolated between the period's ends), whatever the control rate. Blocks for
+        ~100 us."""
         if dt_s <= 0:
             raise ValueError(f"expected dt_s > 0 s, got {dt_s!r}")
-        q_prev = self.engine.q_cmd.copy()
-        t_end = self.engine.time_s + dt_s
-        # With a wall (the only source of force) the guard and the limits are checked at the
-        # mock's "physics rate", 1 kHz, whatever the control rate; without one, once per step.
+        engine = self.engine
+        q_prev, pos_prev = engine.q_cmd.copy(), engine.tcp_cmd[:3, 3].copy()
+        t0 = engine.time_s
+        guard = engine.guard_force_n  # the guard of the motion that runs during this period
+        engine.advance(t0 + dt_s)
         n = max(1, math.ceil(dt_s / self.PHYSICS_DT_S - 1e-9)) if self.wall is not None else 1
         for k in range(1, n + 1):
-            guard = self.engine.guard_force_n  # the guard of the motion active during this substep
-            self.engine.advance(t_end if k == n else self.engine.time_s + dt_s / n)
-            self._update_wrench()
-            wrench = self._wrench_raw - self._wrench_offset
+            u = k / n
+            wrench = self._wall_wrench(pos_prev + u * (engine.tcp_cmd[:3, 3] - pos_prev)) - self._wrench_offset
             msg = lim.wrench_violation(self._limits, wrench)
-            if msg:
-                self.engine.protective_stop(msg)
-                if k < n:
-                    self.engine.advance(t_end)
-                break
             force = float(np.linalg.norm(wrench[:3]))
-            if guard is not None and force > guard and self.engine.status is not MotionStatus.PROTECTIVE_STOP:
-                self.engine.guard_stop(self.engine.time_s, force, guard)
-        self._qd = (self.engine.q_cmd - q_prev) / dt_s
+            if msg or (guard is not None and force > guard and engine.status is not MotionStatus.PROTECTIVE_STOP):
+                if msg:
+                    engine.protective_stop(msg)
+                else:
+                    assert guard is not None
+                    engine.guard_stop(t0 + u * dt_s, force, guard)
+                engine.hold_at(q_prev + u * (engine.q_cmd - q_prev))
+                break
+        self._update_wrench()
+        self._qd = (engine.q_cmd - q_prev) / dt_s
 
-    def _update_wrench(self) -> None:
+    def _wall_wrench(self, pos_m: FloatArray) -> FloatArray:
+        """The wall's wrench on the TCP at position ``pos_m`` (base), TCP frame, no noise."""
         wrench = np.zeros(6)
         if self.wall is not None:
-            tcp = self.engine.tcp_cmd
             n = np.asarray(self.wall.normal, float)
-            depth = float(np.dot(np.asarray(self.wall.point_m) - tcp[:3, 3], n))
+            depth = float(np.dot(np.asarray(self.wall.point_m) - pos_m, n))
             if depth > 0:
-                wrench[:3] = tcp[:3, :3].T @ (self.wall.stiffness_npm * depth * n)
+                wrench[:3] = self.engine.tcp_cmd[:3, :3].T @ (self.wall.stiffness_npm * depth * n)
+        return wrench
+
+    def _update_wrench(self) -> None:
+        wrench = self._wall_wrench(self.engine.tcp_cmd[:3, 3])
         f_std, m_std = self._noise_std
         if f_std > 0 or m_std > 0:
             noise = self._rng.standard_normal(6)

@@ -50,7 +50,8 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
-def run_one(mission_path: str, overrides: list[str | tuple[str, str]], seed: int, rrd_dir: str | None) -> dict[str, Any]:
+def run_one(mission_path: str, overrides: list[str | tuple[str, str]], seed: int,
+            rrd_dir: str | None) -> dict[str, Any]:
     """Run the mission once with ``seed`` (in a worker process). Blocks for the run."""
     backends = load_backends()
     mission = load_mission(mission_path, load_skills(), backends, overrides)

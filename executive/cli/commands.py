@@ -63,7 +63,7 @@ class ValidateCommand:
                 problems += len(exc.diagnostics)
                 continue
             states = sum(1 for _ in mission.root.walk()) - 1
-            used = sorted({n.spec.skill for n in mission.root.leaves()})  # type: ignore[attr-defined]
+            used = sorted({n.spec.skill for n in mission.root.leaves()})
             print(f"{path}: ok: mission '{mission.name}', {states} states, skills: {', '.join(used)}")
         if problems:
             print(f"chargehand: {problems} problem{'s' if problems != 1 else ''} found", file=sys.stderr)
@@ -112,7 +112,8 @@ class SkillsCommand:
             print(f"  from: {item['origin']}")
             print(f"  outcomes: {', '.join(item['outcomes'])}")
             if item["reads"] or item["writes"]:
-                print(f"  blackboard: reads {', '.join(item['reads']) or '-'}; writes {', '.join(item['writes']) or '-'}")
+                reads, writes = ", ".join(item["reads"]) or "-", ", ".join(item["writes"]) or "-"
+                print(f"  blackboard: reads {reads}; writes {writes}")
             for p in item["params"]:
                 unit = f" [{p['unit']}]" if p["unit"] else ""
                 default = "required" if p["required"] else f"default {p['default']}"

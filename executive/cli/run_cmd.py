@@ -2,29 +2,39 @@
 
 Nothing moves before the whole mission (and the overrides) passed every check. Ctrl-C (or
 SIGTERM) sends ``preempt``: the mission's recovery path runs (e.g. retract). A second Ctrl-C
-stops hard (robot stopped at once). The recording is closed properly in every case.
+stops hard (robot stopped at once). A signal before the run starts ends the command before
+anything moves. The recording is closed properly in every case (see
+:mod:`executive.cli.interrupts`).
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
+import logging
 import sys
 import time
-from collections.abc import Iterator
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 from executive.cli.commands import add_override_args, overrides_of
+from executive.cli.interrupts import INTERRUPTS, Interrupts
 from executive.errors import ChargehandError
-from executive.load import load_mission
+from executive.exitcodes import ExitCode
+from executive.load import CheckedMission, load_mission
+from executive.observers.base import RunResult
 from executive.observers.console import ConsoleObserver
 from executive.registry import load_backends, load_skills
 from executive.runner import MAX_RATE_HZ, Runner
 
-EXIT_FAULT = 4
+log = logging.getLogger("chargehand")
+
+
+def chargehand_version() -> str:
+    try:
+        return version("chargehand")
+    except PackageNotFoundError:
+        return "unknown"
 
 
 def default_rrd_path(mission: str, directory: str = "runs") -> Path:
@@ -36,28 +46,6 @@ def default_rrd_path(mission: str, directory: str = "runs") -> Path:
         path = Path(directory) / f"{mission}-{stamp}-{n}.rrd"
         n += 1
     return path
-
-
-@contextlib.contextmanager
-def preemption_signals(runner: Runner) -> Iterator[None]:
-    """SIGINT/SIGTERM: first preempts through the mission, second stops hard."""
-    count = {"n": 0}
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        count["n"] += 1
-        if count["n"] == 1:
-            print("\nchargehand: preempting (recovery path); Ctrl-C again to stop hard", file=sys.stderr)
-            runner.preempt()
-        else:
-            print("\nchargehand: hard stop", file=sys.stderr)
-            runner.hard_stop()
-
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 class RunCommand:
@@ -87,11 +75,20 @@ class RunCommand:
         parser.add_argument("--spawn", action="store_true", help="start a Rerun viewer (needs a display)")
         parser.add_argument("--rate-hz", type=float, help=f"control rate, 1-{MAX_RATE_HZ:g} Hz "
                             "(default: the mission's robot.rate_hz)")
+        parser.add_argument("--realtime", action="store_true", help="pace a simulation on the wall clock, as a "
+                            "real robot is (deadline misses are then counted)")
+        parser.add_argument("--time-budget-s", type=float, metavar="S", help="end the run through its recovery "
+                            "path after S seconds of run time (default: the root's timeout_s, else 3600)")
         parser.add_argument("--quiet", action="store_true", help="print only warnings and the summary")
 
     def run(self, args: argparse.Namespace) -> int:
+        interrupts = INTERRUPTS
         if args.rate_hz is not None and not 1 <= args.rate_hz <= MAX_RATE_HZ:
             raise ChargehandError(f"--rate-hz: expected 1 to {MAX_RATE_HZ:g} Hz, found {args.rate_hz:g}")
+        if args.time_budget_s is not None and not 0 < args.time_budget_s <= 86400 * 7:
+            raise ChargehandError(f"--time-budget-s: expected 0 to {86400 * 7} s, found {args.time_budget_s:g}")
+        if not 0 <= args.seed < 2**32:
+            raise ChargehandError(f"--seed: expected 0 to {2**32 - 1}, found {args.seed}")
         overrides = overrides_of(args)
         if args.rate_hz is not None:  # checked like the file, with the backend's own rules
             overrides.append((f"--rate-hz {args.rate_hz:g}", f"robot.rate_hz={args.rate_hz}"))
@@ -99,31 +96,55 @@ class RunCommand:
             overrides.append((f"--host {args.host}", f"robot.settings.ur.host={args.host}"))
         backends = load_backends()
         mission = load_mission(args.mission, load_skills(), backends, overrides)
+        interrupts.check("while the mission was checked")
         name = mission.spec.robot.backend
         rrd = None if args.no_rrd else Path(args.rrd) if args.rrd else default_rrd_path(mission.name)
         recorder = self._recorder(rrd, args.connect, args.spawn)  # before anything can move
-        factory = backends.get(name)()
         try:
-            backend = factory.create(mission.backend_settings, mission.spec.limits, args.seed)
-        except Exception as exc:  # the backend's own error types are not ours to import
+            code = self._run_with(mission, backends.get(name)(), name, recorder, args, interrupts)
+        finally:
             if recorder is not None:
                 recorder.close()
-            print(f"chargehand: backend '{name}' failed to start: {type(exc).__name__}: {exc}", file=sys.stderr)
-            return EXIT_FAULT
+        error = getattr(recorder, "error", None)
+        if error:
+            print(f"chargehand: the recording is not complete: {error}", file=sys.stderr)
+            if code == ExitCode.SUCCEEDED:
+                code = ExitCode.FAILED
+        if rrd is not None and rrd.exists() and not error:
+            print(f"recording: {rrd}  (open with: rerun {rrd}; headless: rerun --serve-web {rrd}; "
+                  f"summary: chargehand inspect {rrd})")
+        return code
+
+    @staticmethod
+    def _run_with(mission: CheckedMission, factory: Any, name: str, recorder: Any, args: argparse.Namespace,
+                  interrupts: Interrupts) -> int:
+        """Start the backend, run the mission on it, close the backend; the exit code."""
         observers: list[Any] = [ConsoleObserver(quiet=args.quiet)]
         if recorder is not None:
             observers.append(recorder)
         try:
-            runner = Runner(mission, backend, seed=args.seed, observers=observers, backend_name=name)
-            with preemption_signals(runner):
-                result = runner.run()
+            backend = factory.create(mission.backend_settings, mission.spec.limits, args.seed)
+        except Exception as exc:  # the backend's own error types are not ours to import
+            print(f"chargehand: backend '{name}' failed to start: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return ExitCode.HARDWARE_FAULT
+        try:
+            runner = Runner(mission, backend, seed=args.seed, observers=observers, backend_name=name,
+                            info={"version": chargehand_version()}, paced=True if args.realtime else None,
+                            time_budget_s=args.time_budget_s)
+            result: RunResult
+            if interrupts.interrupted:
+                result = runner.abandon("interrupted while the backend started; nothing moved")
+            else:
+                interrupts.attach(runner)
+                try:
+                    result = runner.run()
+                finally:
+                    interrupts.attach(None)
         finally:
-            if recorder is not None:
-                recorder.close()
-            backend.close()
-        if rrd is not None:
-            print(f"recording: {rrd}  (open with: rerun {rrd}; headless: rerun --serve-web {rrd}; "
-                  f"summary: chargehand inspect {rrd})")
+            try:
+                backend.close()
+            except Exception as exc:
+                log.error("backend '%s' failed to close: %s: %s", name, type(exc).__name__, exc)
         return result.exit_code
 
     @staticmethod

@@ -23,6 +23,12 @@ class RunInfo:
         rate_hz: control rate. leaf_states: every state path a run can be in (for lanes).
         regions: paths of parallel regions (each gets its own lane).
         wall_start: wall-clock start, seconds since the epoch.
+        overrides: the ``--set`` overrides applied (and ``--backend``, ``--rate-hz``, ...).
+        mission_sha256: SHA-256 of the mission file's text.
+        version: the chargehand version.
+        backend_settings: the backend's validated settings, as plain data.
+        paced: True when ticks are paced by the wall clock (a real robot, or ``--realtime``).
+        time_budget_s: the run time after which the run is ended through its recovery path.
     """
 
     mission: str
@@ -33,6 +39,12 @@ class RunInfo:
     leaf_states: tuple[str, ...]
     regions: tuple[str, ...]
     wall_start: float
+    overrides: tuple[str, ...] = ()
+    mission_sha256: str = ""
+    version: str = ""
+    backend_settings: dict[str, Any] = field(default_factory=dict)
+    paced: bool = False
+    time_budget_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -97,7 +109,14 @@ class RunResult:
 
 
 class Observer:
-    """Base observer: every hook is a no-op."""
+    """Base observer: every hook is a no-op.
+
+    The runner delivers the hooks from a worker thread through a bounded queue
+    (:mod:`executive.bus`), in order, never concurrently. Set ``inline = True`` on a cheap
+    observer to have it called on the control thread instead (it must never block).
+    """
+
+    inline: bool = False
 
     def on_run_start(self, info: RunInfo) -> None:
         """Called once, before the first state is entered."""

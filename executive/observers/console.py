@@ -35,7 +35,8 @@ class ConsoleObserver(Observer):
         self._last = transition.active
         why = f" [{transition.outcome}]" if transition.outcome else ""
         reason = f" - {transition.reason}" if transition.reason and transition.outcome else ""
-        self._print(f"[{transition.time_s:8.3f} s]{why}{reason} -> {' | '.join(transition.active) or transition.target}")
+        where = " | ".join(transition.active) or transition.target
+        self._print(f"[{transition.time_s:8.3f} s]{why}{reason} -> {where}")
 
     def on_log(self, level: str, text: str, state: str, tick: int, time_s: float) -> None:
         floor = 2 if self.quiet else 1

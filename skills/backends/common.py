@@ -13,6 +13,8 @@ from hardware.interface import RobotState, SafetyLimits
 from hardware.kinematics import JOINT_NAMES
 
 ROBOT_ENTITY = "world/robot"
+MAKE_SAFE_DT_S = 0.008
+"""Period at which ``make_safe`` steps a simulated backend, s (the UR5's CB3 controller rate)."""
 
 
 def safety_limits(spec: LimitsSpec) -> SafetyLimits:

@@ -12,8 +12,9 @@ from executive import telemetry as tm
 from executive.mission import LimitsSpec
 from executive.params import JointsRad, StrictModel, UnitVec3, Vec3M
 from hardware.mock import DEFAULT_HOME_Q_RAD, MockRobot, VirtualWall
+from hardware.safety import release_contact
 from hardware.transforms import translation
-from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
+from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits
 
 
 class WallSettings(StrictModel):
@@ -58,6 +59,10 @@ class MockBackend:
 
     def safe_stop(self) -> None:
         self.robot.stop()
+
+    def make_safe(self, timeout_s: float) -> tuple[bool, str]:
+        """Unlock a protective stop and back off a contact (blocks; steps the mock)."""
+        return release_contact(self.robot, self.robot.step, dt_s=MAKE_SAFE_DT_S, timeout_s=timeout_s)
 
     def telemetry(self, tick: int) -> Sequence[tm.Record]:
         return self._telemetry.records(tick, self.robot.state())

@@ -16,9 +16,10 @@ from pydantic import Field
 from executive import telemetry as tm
 from executive.mission import LimitsSpec
 from hardware.sim import CellConfig, ChargingCell
+from hardware.safety import release_contact
 from hardware.sim.tool import MOUNT_JOINTS
 from hardware.transforms import invert, pose_from_pos_quat
-from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
+from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits
 
 
 class SimSettings(CellConfig):
@@ -74,6 +75,12 @@ class SimBackend:
     def safe_stop(self) -> None:
         if not self._closed:
             self.robot.stop()
+
+    def make_safe(self, timeout_s: float) -> tuple[bool, str]:
+        """Unlock a protective stop and back off a contact (blocks; steps the cell)."""
+        if self._closed:
+            return True, ""
+        return release_contact(self.robot, self.cell.step, dt_s=MAKE_SAFE_DT_S, timeout_s=timeout_s)
 
     def telemetry(self, tick: int) -> Sequence[tm.Record]:
         state = self.robot.state()

@@ -64,9 +64,10 @@ def test_a_good_mission_loads_with_typed_params_and_settings():
     assert node.params.offset_m == (0.0, 0.0, 0.05) and node.params.speed_mps == 0.05
     assert isinstance(m.backend_settings, MockSettings) and m.backend_settings.force_noise_n == 0.1
     assert m.spec.limits.max_force_n == 80.0
-    assert node.routes["succeeded"].kind == "sibling" and node.routes["succeeded"].to == "pause"
+    routes = m.routes[node]
+    assert routes["succeeded"].kind == "sibling" and routes["succeeded"].to == "pause"
     # 'failed' is not wired: it goes to the root's outcome of the same name
-    assert node.routes["failed"].kind == "parent" and node.routes["failed"].to == "failed"
+    assert routes["failed"].kind == "parent" and routes["failed"].to == "failed"
 
 
 def test_overrides_are_validated_like_the_file():

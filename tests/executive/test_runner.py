@@ -10,6 +10,8 @@ from tests.executive.stubs import JOURNAL, StubBackend
 
 
 class Collect(Observer):
+    inline = True  # called on the control thread, so each step's transitions are there at once
+
     def __init__(self) -> None:
         self.transitions: list[TransitionInfo] = []
         self.ended = 0
@@ -272,12 +274,11 @@ def test_contract_violations_fail_the_state_with_the_reason(make_runner):
 
 
 def test_blackboard_values_flow_between_states(make_runner):
+    obs = Collect()
     r = make_runner("""
         write: {skill: count, params: {n: 4, key: x}, on: {succeeded: read}}
         read: {skill: reader, on: {succeeded: succeeded}}
-    """)
-    obs = Collect()
-    r.observers.append(obs)
+    """, observers=[obs])
     result = r.run()
     assert result.outcome == "succeeded"
     assert obs.transitions[-1].reason == "read 4"

@@ -5,4 +5,4 @@ root:
   outcomes: [succeeded, failed]
   states:
     TouchCover: {skill: wait}
-# expect: {file}:7:5: state name: expected lower snake case (a-z, 0-9, single _; starting with a letter), found 'TouchCover'
+# expect: {file}:7:5: state name: expected lower snake case (a-z, 0-9, _; starting with a letter), found 'TouchCover'

@@ -7,4 +7,4 @@ root:
   outcomes: [succeeded, failed]
   states:
     a: {skill: wait}
-# expect: {file}:5:9: expected a finite document, found an alias that contains itself
+# expect: {file}:5:19: expected a finite document, found an alias that contains itself

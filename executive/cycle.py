@@ -1,0 +1,96 @@
+"""Cycle accounting: how long each control cycle took on the wall clock, by part, and how
+often it missed its deadline.
+
+A cycle is one tick of the runner: the executive's own work (preemption, timers, statechart
+events), the active skills' ``tick`` calls, the backend's ``step`` (commands out, state in; in
+simulation also the physics) and handing the tick to the observers. Times come from
+``time.perf_counter_ns``. Percentiles are read from a fixed histogram (log-spaced bins from
+1 us to 10 s, 2% wide), so the meter keeps no per-cycle list and runs of any length cost
+the same memory.
+
+A deadline is missed when a cycle ends after the next cycle was due: its start's lateness (on
+a paced, wall-clock run) plus its length exceed the control period. On an unpaced simulation
+the lateness is 0: a miss is a cycle longer than the period (the simulation could not have kept
+real time at that rate).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+PARTS = ("executive", "skills", "backend", "observers")
+"""The parts a cycle is split into, in the order of :meth:`CycleMeter.parts_us`."""
+
+_BIN_RATIO = 1.02
+_MIN_NS = 1_000
+_BINS = int(math.log(1e10 / _MIN_NS) / math.log(_BIN_RATIO)) + 2
+
+
+class CycleMeter:
+    """Per-cycle timings of one run. ``begin`` / ``add`` / ``end`` cost about a microsecond.
+
+    Args:
+        period_s: the control period; a cycle over it misses its deadline when unpaced.
+    """
+
+    def __init__(self, period_s: float) -> None:
+        self.period_ns = int(period_s * 1e9)
+        self._hist = [0] * _BINS
+        self._parts = [0] * len(PARTS)
+        self.last_parts_ns = [0] * len(PARTS)
+        self.last_total_ns = 0
+        self.cycles = 0
+        self.misses = 0
+        self.worst_overrun_ns = 0
+        self.max_ns = 0
+        self._t0 = 0
+        self._late = 0
+        self._log_ratio = math.log(_BIN_RATIO)
+
+    def begin(self, now_ns: int, late_ns: int = 0) -> None:
+        """A cycle starts at ``now_ns`` (``time.perf_counter_ns()``), ``late_ns`` after it was
+        due (a paced run's clock lateness; 0 when unpaced)."""
+        self._t0 = now_ns
+        self._late = late_ns
+        parts = self._parts
+        parts[0] = parts[1] = parts[2] = parts[3] = 0
+
+    def add(self, part: int, ns: int) -> None:
+        """Charge ``ns`` to part index ``part`` (see :data:`PARTS`)."""
+        self._parts[part] += ns
+
+    def end(self, now_ns: int) -> None:
+        """The cycle ended at ``now_ns``: it missed its deadline if its lateness plus its
+        length exceed the control period."""
+        total = now_ns - self._t0
+        parts = self._parts
+        parts[0] = max(0, total - parts[1] - parts[2] - parts[3])
+        self.last_parts_ns[:] = parts
+        self.last_total_ns = total
+        self.cycles += 1
+        self.max_ns = max(self.max_ns, total)
+        index = 0 if total <= _MIN_NS else min(_BINS - 1, int(math.log(total / _MIN_NS) / self._log_ratio) + 1)
+        self._hist[index] += 1
+        over = self._late + total - self.period_ns
+        if over > 0:
+            self.misses += 1
+            self.worst_overrun_ns = max(self.worst_overrun_ns, over)
+
+    def percentile_us(self, q: float) -> float:
+        """The ``q``-th percentile (0-100) of the cycle time, us (to the bin's 2%)."""
+        if self.cycles == 0:
+            return 0.0
+        rank = q / 100.0 * self.cycles
+        cum = np.cumsum(np.asarray(self._hist))
+        index = int(np.searchsorted(cum, max(1.0, rank)))
+        upper_ns = _MIN_NS * _BIN_RATIO ** index
+        return float(min(upper_ns, self.max_ns) / 1000.0)
+
+    def summary(self) -> dict[str, float | int]:
+        """Figures for the run's result: p50/p99/max cycle (us), misses, worst overrun (us)."""
+        return {"cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
+                "cycle_max_us": round(self.max_ns / 1000.0, 1), "deadline_misses": self.misses,
+                "deadline_worst_overrun_us": round(self.worst_overrun_ns / 1000.0, 1),
+                "cycles": self.cycles}
