@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ipaddress
 import json
+import time
 import urllib.request
 from collections.abc import Sequence
 from importlib.metadata import entry_points
@@ -24,6 +25,7 @@ from executive.mission import LimitsSpec
 from executive.params import MissionFile, StrictModel, Vec3M
 from hardware.errors import ConfigError, HardwareFault
 from hardware.interface import CameraIntrinsics
+from hardware.safety import release_contact
 from hardware.transforms import pose_from_pos_rotvec
 from hardware.ur.camera import CameraSource
 from hardware.ur.config import UrConfig
@@ -81,10 +83,10 @@ class UrSettings(StrictModel):
     connect_attempts: int = Field(1, ge=1, le=10, description="connection attempts (backoff doubles from 0.5 s)")
     speed_scale: float = Field(1.0, ge=0.05, le=1.0, description="scales every speed and acceleration (first runs)")
     rt_priority: int = Field(10, ge=0, le=99, description="SCHED_FIFO priority of the driver's link process (0: off)")
-    tcp: UrTcpSettings = Field(UrTcpSettings(), description="TCP set on the controller")
-    payload: UrPayloadSettings = Field(UrPayloadSettings(), description="payload set on the controller")
-    camera: UrCameraSettings = Field(UrCameraSettings(), description="wrist camera")
-    ft: UrFtSettings = Field(UrFtSettings(), description="force/torque source")
+    tcp: UrTcpSettings = Field(default_factory=UrTcpSettings, description="TCP set on the controller")
+    payload: UrPayloadSettings = Field(default_factory=UrPayloadSettings, description="payload set on the controller")
+    camera: UrCameraSettings = Field(default_factory=UrCameraSettings, description="wrist camera")
+    ft: UrFtSettings = Field(default_factory=UrFtSettings, description="force/torque source")
     telemetry_every: int = Field(5, ge=1, le=1000, description="ticks between pose records")
 
     @field_validator("host", "pc_address")
@@ -201,6 +203,29 @@ class UrBackend:
             self.robot.stop()
         except Exception:  # must not raise: a faulted robot is stopped by its script's timeout
             pass
+
+    def make_safe(self, timeout_s: float) -> tuple[bool, str]:
+        """Leave the arm safe at the end of a run (blocks at most ``timeout_s``): recover a
+        controller protective stop (UR's 5 s rule, unlock, script restart), then unlock the
+        driver's own latch and back off a contact force (:func:`hardware.safety.release_contact`)."""
+        if self._closed:
+            return True, ""
+        robot = self.robot
+        deadline = time.monotonic() + timeout_s
+        state = robot.state()
+        if state.fault:
+            return False, f"hardware fault: {state.fault}"
+        done = []
+        if state.protective_stop and robot._controller_ps:
+            robot.reset_protective_stop()
+            while robot.state().protective_stop and not robot.fault and time.monotonic() < deadline:
+                time.sleep(0.05)
+            if robot.fault or robot.state().protective_stop:
+                return False, f"the controller's protective stop could not be recovered ({robot.fault or 'timeout'})"
+            done.append("recovered the controller's protective stop (5 s, unlock, script restart)")
+        safe, text = release_contact(robot, lambda dt: time.sleep(dt), dt_s=4 * robot.session.period_s,
+                                     timeout_s=max(1.0, deadline - time.monotonic()))
+        return safe, "; ".join([*done, text] if text else done)
 
     def telemetry(self, tick: int) -> Sequence[tm.Record]:
         try:
