@@ -69,7 +69,7 @@ class UrFtSettings(StrictModel):
 class UrSettings(StrictModel):
     """``robot.settings.ur``: how to reach and drive the controller (see docs/ur.md)."""
 
-    host: str = Field("", description="controller IPv4 address or host name (--host)")
+    host: str = Field(description="controller IPv4 address or host name (--host); required")
     rtde_port: int = Field(30004, ge=1, le=65535)
     dashboard_port: int = Field(29999, ge=1, le=65535)
     primary_port: int = Field(30001, ge=1, le=65535)
@@ -289,7 +289,9 @@ class UrBackendFactory:
     settings_model = UrSettings
 
     def create(self, settings: UrSettings | None, limits: LimitsSpec, seed: int) -> UrBackend:
-        return UrBackend(settings or UrSettings.model_validate({}), limits, seed)
+        if settings is None:
+            raise ConfigError("robot.settings.ur.host: expected the controller's address (e.g. --host 192.168.1.10)")
+        return UrBackend(settings, limits, seed)
 
     @staticmethod
     def check_rate(settings: UrSettings, rate_hz: float) -> str | None:
