@@ -13,6 +13,7 @@ arm). Before giving up it sends a stop frame if the command channel still lives.
 
 from __future__ import annotations
 
+import ctypes
 import math
 import multiprocessing as mp
 import threading
@@ -23,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from hardware.errors import HardwareFault
+from hardware.ur import rtde_types as rt
 
 #: what the driver reads from the controller every cycle
 OUTPUTS = ["timestamp", "actual_q", "actual_qd", "actual_TCP_pose", "actual_TCP_speed", "actual_TCP_force",
@@ -71,48 +73,34 @@ class LinkHealth:
     recent_gaps_s: list[float] = field(default_factory=list)
 
 
-#: the shared-memory layout of one package: (name, count) in OUTPUTS order, then the extras
-_LAYOUT = [("timestamp", 1), ("actual_q", 6), ("actual_qd", 6), ("actual_TCP_pose", 6), ("actual_TCP_speed", 6),
-           ("actual_TCP_force", 6), ("target_q", 6), ("robot_mode", 1), ("safety_mode", 1),
-           ("safety_status_bits", 1), ("runtime_state", 1), ("robot_status_bits", 1), ("output_int_register_24", 1),
-           ("output_int_register_25", 1), ("output_int_register_26", 1), ("output_double_register_24", 1),
-           (RAW_WRENCH, 6)]
-#: slot 0 is the seqlock counter; then the values, then received_s, packets, missed, max gap, frames
-SLOTS = 1 + sum(n for _, n in _LAYOUT) + 5
+#: shared memory: a seqlock counter and the link's counters (doubles), then the raw package
+META_SLOTS = 6  # seq, received_s, packets, missed periods, max gap s, frames sent
+RAW_BYTES = 4096
 
 
-def pack_values(values: dict[str, Any], out: Any, received_s: float, counters: tuple[float, ...]) -> None:
-    """Write one package into the shared array ``out`` under its seqlock (link process)."""
-    out[0] += 1.0  # odd: writing
-    i = 1
-    for name, n in _LAYOUT:
-        v = values.get(name, (0.0,) * n if n > 1 else 0.0)
-        if n == 1:
-            out[i] = float(v)
-        else:
-            out[i:i + n] = [float(x) for x in v]
-        i += n
-    out[i] = received_s
-    out[i + 1:i + 5] = [float(c) for c in counters]
-    out[0] += 1.0  # even: done
+def write_package(meta: Any, raw: Any, payload: bytes, received_s: float, counters: tuple[float, ...]) -> None:
+    """Copy one package's packed values into shared memory under the seqlock (link process)."""
+    meta[0] += 1.0  # odd: writing
+    ctypes.memmove(raw, payload, len(payload))
+    meta[1] = received_s
+    meta[2:6] = counters
+    meta[0] += 1.0  # even: done
 
 
-def unpack_values(shared: Any, has_raw: bool) -> tuple[dict[str, Any], float, tuple[float, ...]] | None:
-    """A consistent copy of the newest package (driver process), or None while it is written."""
+def read_package(meta: Any, raw: Any, packer: Any, types: list[str], names: list[str]
+                 ) -> tuple[float, dict[str, Any], float, tuple[float, ...]] | None:
+    """A consistent copy of the newest package (driver process): (seq, values, received_s,
+    counters), or None while it is being written."""
     for _ in range(10):
-        seq = shared[0]
-        data = shared[:]
-        if seq % 2 == 0 and shared[0] == seq:
-            break
-    else:
-        return None
-    out: dict[str, Any] = {}
-    i = 1
-    for name, n in _LAYOUT:
-        if name != RAW_WRENCH or has_raw:
-            out[name] = data[i] if n == 1 else tuple(data[i:i + n])
-        i += n
-    return out, data[i], tuple(data[i + 1:i + 5])
+        seq = meta[0]
+        if seq % 2:
+            continue
+        data = ctypes.string_at(raw, packer.size)
+        info = meta[:]
+        if meta[0] == seq:
+            values = dict(zip(names, rt.unflatten(types, packer.unpack(data)), strict=True))
+            return seq, values, info[1], tuple(info[2:6])
+    return None
 
 
 def sample_from(values: dict[str, Any], received_s: float) -> Sample:
@@ -165,11 +153,13 @@ class Link:
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe(duplex=True)
         self._ticks, child_ticks = ctx.Pipe(duplex=False)
-        self._shared = ctx.Array("d", SLOTS, lock=False)
+        self._meta = ctx.Array("d", META_SLOTS, lock=False)
+        self._raw = ctx.Array("B", RAW_BYTES, lock=False)
+        self._types: list[str] = []
         from hardware.ur.link_process import run_link
 
-        self._proc = ctx.Process(target=run_link, args=(child, child_ticks, self._shared, spec), name="ur-link",
-                                 daemon=True)
+        self._proc = ctx.Process(target=run_link, args=(child, child_ticks, self._meta, self._raw, spec),
+                                 name="ur-link", daemon=True)
         self._send_lock = threading.Lock()
         self._thread = threading.Thread(target=self._run, name="ur-link-driver", daemon=True)
         self._stop = threading.Event()
@@ -184,7 +174,7 @@ class Link:
         if kind == "fault":
             self._proc.join(timeout=1.0)
             raise HardwareFault(rest[0])
-        self.version, self.reverse_port, self.scheduling = rest[0], rest[1], rest[2]
+        self.version, self.reverse_port, self.scheduling, self._types = rest[0], rest[1], rest[2], rest[3]
         self.alive = True
         self._thread.start()
 
@@ -222,16 +212,16 @@ class Link:
         h = self.health
         last_alive = 0.0
         last_seq = -1.0
-        has_raw = RAW_WRENCH in self.spec.outputs
+        names = list(self.spec.outputs)
+        packer = rt.struct_of(self._types)
         try:
             while not self._stop.is_set():
                 if self._ticks.poll(0.1):
                     while self._ticks.poll():  # the link process says 'new package'; take the newest
                         self._ticks.recv_bytes()
-                    got = unpack_values(self._shared, has_raw)
-                    if got is not None and self._shared[0] != last_seq:
-                        last_seq = self._shared[0]
-                        values, received_s, counters = got
+                    got = read_package(self._meta, self._raw, packer, self._types, names)
+                    if got is not None and got[0] != last_seq:
+                        last_seq, values, received_s, counters = got
                         h.packets, h.missed_periods, h.max_gap_s, h.frames_sent = (
                             int(counters[0]), int(counters[1]), counters[2], int(counters[3]))
                         self.hook(sample_from(values, received_s))

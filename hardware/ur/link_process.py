@@ -13,17 +13,20 @@ from __future__ import annotations
 import collections
 import os
 import socket
+import struct
 import time
 from typing import Any
 
 from hardware.errors import HardwareFault
 from hardware.ur import frames as fr
-from hardware.ur.link import DRIVER_SILENCE_S, LinkSpec, pack_values
+from hardware.ur.link import DRIVER_SILENCE_S, LinkSpec, write_package
 from hardware.ur.realtime import make_current_thread_realtime, quiet_garbage_collector
 from hardware.ur.rtde_client import RtdeClient, RtdeProtocolError, RtdeTimeout
 
+_TIMESTAMP = struct.Struct(">d")
 
-def run_link(conn: Any, ticks: Any, shared: Any, spec: LinkSpec) -> None:
+
+def run_link(conn: Any, ticks: Any, meta: Any, raw: Any, spec: LinkSpec) -> None:
     """The link process's main function. Returns when told to stop or on a fault."""
     scheduling = make_current_thread_realtime(spec.rt_priority)
     parent = os.getppid()
@@ -31,7 +34,9 @@ def run_link(conn: Any, ticks: Any, shared: Any, spec: LinkSpec) -> None:
     listener: socket.socket | None = None
     try:
         version = rtde.connect()
-        rtde.setup_outputs(list(spec.outputs), spec.frequency_hz)
+        types = rtde.setup_outputs(list(spec.outputs), spec.frequency_hz)
+        if spec.outputs[0] != "timestamp":
+            raise HardwareFault("the link's recipe must start with timestamp")
         listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -44,9 +49,9 @@ def run_link(conn: Any, ticks: Any, shared: Any, spec: LinkSpec) -> None:
         quiet_garbage_collector()
         rtde.start()
         conn.send(("ready", (version.major, version.minor, version.bugfix, version.build),
-                   int(listener.getsockname()[1]), scheduling))
+                   int(listener.getsockname()[1]), scheduling, types))
         os.set_blocking(ticks.fileno(), False)  # never wait for the driver process
-        _loop(conn, ticks, shared, spec, rtde, listener, parent)
+        _loop(conn, ticks, meta, raw, spec, rtde, listener, parent)
     except (HardwareFault, RtdeProtocolError) as exc:
         _report(conn, str(exc))
     except Exception as exc:  # never die silently
@@ -64,8 +69,8 @@ def _report(conn: Any, text: str) -> None:
         pass
 
 
-def _loop(conn: Any, ticks: Any, shared: Any, spec: LinkSpec, rtde: RtdeClient, listener: socket.socket,
-          parent: int) -> None:
+def _loop(conn: Any, ticks: Any, meta: Any, raw: Any, spec: LinkSpec, rtde: RtdeClient,
+          listener: socket.socket, parent: int) -> None:
     period = 1.0 / spec.frequency_hz
     stale_s = (spec.max_missed + 1) * period
     queue: collections.deque[tuple[bytes, bool]] = collections.deque()
@@ -79,7 +84,7 @@ def _loop(conn: Any, ticks: Any, shared: Any, spec: LinkSpec, rtde: RtdeClient, 
     max_gap = 0.0
     while True:
         try:
-            values = rtde.receive(stale_s)
+            payload = rtde.receive_raw(stale_s)
         except RtdeTimeout:
             _stop_robot(sock, spec, last_seq)
             raise HardwareFault(f"RTDE: no state from the controller for {stale_s * 1000:.0f} ms (more than "
@@ -89,7 +94,7 @@ def _loop(conn: Any, ticks: Any, shared: Any, spec: LinkSpec, rtde: RtdeClient, 
             raise
         now = time.monotonic()
         packets += 1
-        t = float(values["timestamp"])  # type: ignore[arg-type]
+        (t,) = _TIMESTAMP.unpack_from(payload, 0)
         if last_t is not None:
             missed = round((t - last_t) / period) - 1
             if missed > 0:
@@ -101,7 +106,7 @@ def _loop(conn: Any, ticks: Any, shared: Any, spec: LinkSpec, rtde: RtdeClient, 
         if last_rx is not None:
             max_gap = max(max_gap, now - last_rx)
         last_t, last_rx = t, now
-        pack_values(values, shared, now, (packets, missed_total, max_gap, frames))
+        write_package(meta, raw, payload, now, (packets, missed_total, max_gap, frames))
         try:
             ticks.send_bytes(b"s")
         except (BlockingIOError, InterruptedError):

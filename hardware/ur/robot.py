@@ -384,8 +384,10 @@ class UrRobot(Robot):
         self._guard_n = None
 
     def _limits_check(self, s: Sample) -> None:
-        tcp = pose_matrix(s.tcp)
-        w = self._wrench_tcp(s, tcp)
+        if self.config.ft_source == "tcp_force":  # |F| and |M| at the TCP: the same in any orientation
+            w = s.wrench - self._interim_offset if self._interim_offset is not None else s.wrench
+        else:
+            w = self._wrench_tcp(s, pose_matrix(s.tcp))
         msg = lim.wrench_violation(self._limits, w)
         if msg and not self._latched:
             self._latched = msg

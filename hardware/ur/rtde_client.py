@@ -94,6 +94,12 @@ class RtdeClient:
         """The next data package as {name: value} (blocks at most ``timeout_s``; raises
         RtdeTimeout). Text messages met on the way are kept in ``messages``."""
         assert self._packer is not None
+        values = rt.unflatten(self.types, self._packer.unpack(self.receive_raw(timeout_s)))
+        return dict(zip(self.names, values, strict=True))
+
+    def receive_raw(self, timeout_s: float) -> bytes:
+        """The next data package's packed values (after the recipe id), size checked."""
+        assert self._packer is not None
         while True:
             cmd, payload = self._next_package(timeout_s)
             if cmd == rt.DATA_PACKAGE:
@@ -101,8 +107,7 @@ class RtdeClient:
                     raise RtdeProtocolError(
                         f"RTDE: malformed data package (recipe {payload[0] if payload else '-'}, "
                         f"{len(payload) - 1} bytes; expected recipe {self.recipe_id}, {self._packer.size} bytes)")
-                values = rt.unflatten(self.types, self._packer.unpack(payload[1:]))
-                return dict(zip(self.names, values, strict=True))
+                return payload[1:]
             if cmd == rt.TEXT_MESSAGE:
                 self.messages.append(_text_message(payload))
                 continue

@@ -22,6 +22,7 @@ import psutil
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
+from hardware.errors import HardwareFault
 from hardware.interface import MotionStatus, SafetyLimits
 from hardware.ur.robot import UrRobot
 from tests.ur.conftest import driver_config, start_emulator
@@ -47,12 +48,17 @@ def _latency_periods(robot: UrRobot, trials: int) -> tuple[list[float], list[flo
     period = robot.session.period_s
     motion, acks = [], []
     for i in range(trials):
+        if robot.fault:
+            break
         robot.ack_latencies_s.clear()
         with robot._lock:
             q0 = robot._last.target_q.copy() if robot._last else None
         sign = 1.0 if i % 2 == 0 else -1.0
         t0 = time.monotonic()
-        robot.move_velocity(np.array([0.0, 0.0, 0.01 * sign, 0, 0, 0]), 1.0)
+        try:
+            robot.move_velocity(np.array([0.0, 0.0, 0.01 * sign, 0, 0, 0]), 1.0)
+        except HardwareFault:
+            break
         seen = None
         while time.monotonic() - t0 < 1.0 and seen is None:
             with robot._lock:
@@ -65,6 +71,8 @@ def _latency_periods(robot: UrRobot, trials: int) -> tuple[list[float], list[flo
         if robot.ack_latencies_s:
             acks.append(robot.ack_latencies_s[0] / period)
         time.sleep(0.05)
+        if robot.fault:
+            break
         robot.stop()
         deadline = time.monotonic() + 2
         while robot.state().motion is MotionStatus.MOVING and time.monotonic() < deadline:
@@ -84,25 +92,30 @@ def measure(quick: bool = False) -> dict[str, float]:
         procs = [psutil.Process(), psutil.Process(link._proc.pid)]
         time.sleep(0.5)
         p0, c0, w0 = link.health.packets, _cpu(procs), time.monotonic()
+        c_link0 = _cpu(procs[1:])
         missed0 = link.health.missed_periods
         while time.monotonic() - w0 < window_s:
             robot.state()  # a consumer at the executive's 125 Hz
             time.sleep(0.008)
         wall = time.monotonic() - w0
         cpu = (_cpu(procs) - c0) / wall
+        cpu_link = (_cpu(procs[1:]) - c_link0) / wall
         packets = link.health.packets - p0
         missed = link.health.missed_periods - missed0
         motion, acks = _latency_periods(robot, trials)
         status = emu.status()
+        fault = robot.fault or ""
     finally:
         robot.close()
         emu.stop()
     baseline = _idle_baseline(min(window_s, 2.0))
     return {"packets": packets, "expected": wall * 500, "missed": missed, "cpu": cpu, "cpu_idle": baseline,
+            "cpu_link": cpu_link,
             "motion_p50": statistics.median(motion) if motion else float("nan"),
             "motion_max": max(motion) if motion else float("nan"),
             "ack_p50": statistics.median(acks) if acks else float("nan"),
-            "window_s": wall, "emulator_late": status["late_cycles"], "emulator_overruns": status["overruns"]}
+            "window_s": wall, "emulator_late": status["late_cycles"], "emulator_overruns": status["overruns"],
+            "fault": fault}
 
 
 def main(quick: bool = False) -> list[tuple[str, str, str]]:
@@ -114,10 +127,13 @@ def main(quick: bool = False) -> list[tuple[str, str, str]]:
         ("command-to-motion latency (control periods, p50 / max)",
          f"{m['motion_p50']:.2f} / {m['motion_max']:.2f}", "<= 2"),
         ("command acknowledged by the script (control periods, p50)", f"{m['ack_p50']:.2f}", ""),
-        ("driver CPU (process + link process) / one core", f"{100 * m['cpu']:.1f}% (idle loop "
-                                                            f"{100 * m['cpu_idle']:.1f}%)", "< 10%"),
+        ("driver CPU (process + link process) / one core",
+         f"{100 * m['cpu']:.1f}% (link process {100 * m['cpu_link']:.1f}%; idle loop {100 * m['cpu_idle']:.1f}%)",
+         "< 10%"),
         ("emulator cycles late / overruns", f"{m['emulator_late']} / {m['emulator_overruns']}", ""),
     ]
+    if m["fault"]:
+        rows.append(("link fault during the run (an overloaded machine)", str(m["fault"])[:60], "none"))
     print(f"{'ur benchmark':62s} {'value':46s} target")
     for name, value, target in rows:
         print(f"{name:62s} {value:46s} {target}")
