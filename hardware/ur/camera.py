@@ -150,7 +150,7 @@ class CameraSource:
     def close(self) -> None:
         self._stop.set()
         if self._thread.is_alive():
-            self._thread.join(timeout=self.timeout_s + 1)
+            self._thread.join(timeout=1.0)  # a daemon thread: a read stuck in its timeout ends with it
         if self._cap is not None:
             self._cap.release()
             self._cap = None

@@ -207,6 +207,9 @@ class UrRobot(Robot):
             raise LimitViolation(f"decel_mps2 must be > 0 m/s^2 or None, got {decel_mps2!r}")
         with self._lock:
             self._deferred = None
+            if self._controller_ps or self._latched:  # stopped already; a held motion is dropped
+                self._status, self._cause = MotionStatus.PROTECTIVE_STOP, StopCause.PROTECTIVE_STOP
+                return
             if self._status is not MotionStatus.MOVING:
                 if self._status is not MotionStatus.PROTECTIVE_STOP:
                     self._status = MotionStatus.STOPPED
