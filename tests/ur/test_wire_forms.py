@@ -109,3 +109,18 @@ def test_the_script_is_the_template_with_numbers_only():
         if line_t != line_r:  # a substituted line differs only by digits and dots
             diff = set(line_r) - set(line_t.replace("{{", "").replace("}}", ""))
             assert diff <= set("0123456789.")
+
+
+def test_a_motion_held_during_protective_stop_recovery_is_dropped_by_stop():
+    from hardware.interface import MotionStatus
+
+    robot = offline_robot()
+    robot._controller_ps, robot._reset_requested = True, True
+    robot.move_joints(HOME_Q + 0.05, 0.1, 1.0)
+    assert robot.state().motion is MotionStatus.MOVING and robot._deferred is not None and not robot._queue
+    robot.stop()
+    assert robot.state().motion is MotionStatus.PROTECTIVE_STOP and robot._deferred is None
+    robot._reset_requested = False
+    with pytest.raises(HardwareError, match="reset_protective_stop"):
+        robot.move_joints(HOME_Q, 0.1, 1.0)  # latched and no recovery asked: refused, nothing sent
+    assert not robot._queue
