@@ -109,3 +109,55 @@ def test_commands_reach_the_arm_within_a_few_control_periods(robot: UrRobot):
     # queued -> next RTDE package -> script reads it in its next cycle -> ack in the package after:
     # 2 periods nominal; the median must stay well within 5 periods on a loaded machine
     assert lat[len(lat) // 2] < 5 * period, [round(v / period, 2) for v in lat]
+
+
+def test_joint_streaming_follows_the_setpoints(robot: UrRobot):
+    period = 1.0 / float(TEST_HZ)
+    q0 = robot.state().q_rad.copy()
+    steps = 60
+    for k in range(1, steps + 1):  # 0.06 rad of wrist 3 in 60 setpoints, one per control period
+        robot.servo_joints(q0 + np.array([0, 0, 0, 0, 0, 0.001 * k]), lookahead_s=0.05, gain=300)
+        time.sleep(period)
+    time.sleep(0.4)
+    q = robot.state().q_rad
+    assert abs(q[5] - (q0[5] + 0.06)) < 0.01 and np.abs(q[:5] - q0[:5]).max() < 2e-3
+    robot.stop()
+    assert wait_motion(robot).motion is MotionStatus.STOPPED
+    with pytest.raises(LimitViolation, match="joint"):
+        robot.servo_joints(q + np.array([0, 0, 0, 0, 0, 0.5]))  # a jump: refused
+
+
+def test_force_mode_freedrive_and_payload_are_served(robot: UrRobot):
+    from hardware.ur import frames as fr
+
+    seq_before = robot._seq
+    robot.set_payload(1.1, (0.0, 0.0, 0.08))
+    robot.zero_ft()  # at rest, before force mode (else the tool's weight drives it down)
+    time.sleep(0.1)
+    robot.force_mode(np.eye(4), [0, 0, 1, 0, 0, 0], [0, 0, 0, 0, 0, 0], 2, [0.1, 0.1, 0.02, 0.5, 0.5, 0.5])
+    time.sleep(0.3)
+    z0 = robot.state().tcp2base[2, 3]
+    time.sleep(0.3)
+    assert abs(robot.state().tcp2base[2, 3] - z0) < 2e-3  # compliant along z, nothing pushes: it stays
+    robot.end_force_mode()
+    robot.freedrive(True)
+    robot.freedrive(False)
+    time.sleep(0.2)
+    assert robot._last is not None and robot._last.ack_seq >= seq_before + 6
+    assert robot.fault is None
+    with pytest.raises(LimitViolation):
+        robot.force_mode(np.eye(4), [0, 0, 1, 0, 0, 0], [0, 0, -500, 0, 0, 0], 2, [0.1] * 6)
+    assert fr.Mode.FORCE_MODE in fr.FORMS
+
+
+def test_a_script_that_does_not_compile_is_refused(robot: UrRobot):
+    """Sent to a second controller-like port: a compile error is logged, no program starts (the
+    running control script is not preempted by a program that does not compile)."""
+    from hardware.ur.secondary import send_script
+
+    session = robot.session
+    send_script(session.ip, robot.config.secondary_port, "def broken():\n  movej([1, 2\nend\n")
+    time.sleep(0.3)
+    assert robot.fault is None and robot.state().fault is None  # still running: ours was not replaced
+    messages = [text for _, text in session.messages.messages] if session.messages else []
+    assert any("compile error: line 2" in m and "program not started" in m for m in messages), messages
