@@ -49,6 +49,8 @@ def test_every_command_line_parses_and_its_mission_is_valid(line: str):
         overrides = list(getattr(args, "overrides", []))
         if getattr(args, "backend", None):
             overrides.append(f"robot.backend={args.backend}")
+        if getattr(args, "host", None):  # as `chargehand run` does
+            overrides.append(f"robot.settings.ur.host={args.host}")
         load_mission(REPO / mission, load_skills(), load_backends(), overrides)
 
 
