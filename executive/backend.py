@@ -9,6 +9,7 @@ does nothing but exchange the newest state.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 from pydantic import BaseModel
@@ -61,6 +62,22 @@ class RecordObserver(Protocol):
         """Called for each record a skill publishes. Non-blocking."""
 
 
+@dataclass(frozen=True)
+class ContactModel:
+    """How a backend's tool meets the world, for the load-time guard checks.
+
+    Attributes:
+        stiffness_npm: the stiffest contact the tool can meet, N/m (the plug mount's spring
+            in series with the environment).
+        guard_period_s: how often the robot's own force guard (``stop_on_force_n``) and the
+            force limit are checked, s (the physics step in simulation, the controller cycle
+            on a real robot).
+    """
+
+    stiffness_npm: float
+    guard_period_s: float
+
+
 class BackendFactory(Protocol):
     """Entry-point object that builds a backend from validated settings."""
 
@@ -72,3 +89,5 @@ class BackendFactory(Protocol):
 
     # Optional: ``check_rate(settings, rate_hz) -> str | None`` says why the backend cannot run
     # at ``rate_hz`` (e.g. not a whole number of physics steps); the loader reports it.
+    # Optional: ``contact_model(settings) -> ContactModel | None`` for the guard checks (None:
+    # the backend cannot touch anything, e.g. a mock without a wall).

@@ -206,6 +206,48 @@ def succeeding_leaves(root: StateNode, routes: Routes, outcome: str = "succeeded
     return frozenset(good)
 
 
+def check_instant_cycles(root: StateNode, routes: Routes, locator: Locator) -> list[Diagnostic]:
+    """Cycles of skill states that all end on their first tick (``min_duration_s == 0``): the
+    run would spin until its time budget ran out."""
+    instant = {leaf for leaf in root.leaves()
+               if leaf.skill_cls is not None and leaf.params is not None
+               and leaf.skill_cls.min_duration_s(leaf.params) == 0.0}
+    nexts = {leaf: {n for out in leaf.declared_outcomes() for n in _leads_to(routes, leaf, out)[0]} & instant
+             for leaf in instant}
+    diags: list[Diagnostic] = []
+    reported: set[SkillNode] = set()
+    for start in sorted(instant, key=lambda n: n.path):
+        cycle = _cycle_through(start, nexts)
+        if cycle and not set(cycle) & reported:
+            reported |= set(cycle)
+            names = " -> ".join(f"'{n.path_str}'" for n in cycle)
+            diags.append(locator.diag(start.key_path, f"states {names} form a cycle in which every state ends "
+                                      "on its first tick (no state takes time): the run would spin until its time "
+                                      "budget runs out; give one of them a duration or a way out of the cycle",
+                                      key=True))
+    return diags
+
+
+def _cycle_through(start: SkillNode, nexts: dict[SkillNode, set[SkillNode]]) -> list[SkillNode] | None:
+    """The shortest cycle from ``start`` back to itself in ``nexts`` (breadth first), or None."""
+    parent: dict[SkillNode, SkillNode] = {}
+    frontier = [start]
+    while frontier:
+        new: list[SkillNode] = []
+        for node in frontier:
+            for nxt in sorted(nexts[node], key=lambda n: n.path):
+                if nxt is start:
+                    path = [node]
+                    while path[-1] is not start:
+                        path.append(parent[path[-1]])
+                    return [*reversed(path), start]
+                if nxt not in parent:
+                    parent[nxt] = node
+                    new.append(nxt)
+        frontier = new
+    return None
+
+
 def check_blackboard(root: StateNode, routes: Routes, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
     """May-written analysis: every read key has some writer that can run before the reader."""
     leaves = list(root.leaves())
@@ -265,13 +307,27 @@ def _limited_values(model: BaseModel, prefix: str) -> Iterator[tuple[str, str, f
                 yield f"{prefix}{name}", unit, float(value)
 
 
+def _param_path(dotted: str) -> tuple[str | int, ...]:
+    """``"a.b[2]"`` -> ``("a", "b", 2)``: a parameter name as a key path."""
+    out: list[str | int] = []
+    for part in dotted.split("."):
+        name, *indexes = part.replace("]", "").split("[")
+        out.append(name)
+        out.extend(int(i) for i in indexes)
+    return tuple(out)
+
+
 def check_limits(root: StateNode, spec: MissionSpec, locator: Locator) -> list[Diagnostic]:
     """Skill params that the mission's own limits make impossible (a speed above
-    ``max_tcp_speed_mps``, a force threshold the protective stop trips before)."""
+    ``max_tcp_speed_mps``, a force threshold the protective stop trips before, a target the
+    skill says is out of reach: :meth:`executive.skill.Skill.check_params`)."""
     diags = []
     for leaf in root.leaves():
-        if leaf.params is None:
+        if leaf.params is None or leaf.skill_cls is None:
             continue
+        for name, problem in leaf.skill_cls.check_params(leaf.params, spec.limits):
+            diags.append(locator.diag(leaf.key_path + ("params", *_param_path(name)),
+                                      f"state {leaf.label} (skill '{leaf.spec.skill}'): params.{name}: {problem}"))
         for name, unit, value in _limited_values(leaf.params, ""):
             field, why = _LIMITED_UNITS[unit]
             limit = getattr(spec.limits, field)
@@ -300,4 +356,5 @@ def check_tree(root: SequenceNode, spec: MissionSpec, locator: Locator) -> tuple
     routes = checker.routes
     if checker.diags:
         return routes, checker.diags
-    return routes, check_limits(root, spec, locator) + check_blackboard(root, routes, spec, locator)
+    return routes, (check_limits(root, spec, locator) + check_blackboard(root, routes, spec, locator)
+                    + check_instant_cycles(root, routes, locator))

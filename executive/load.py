@@ -16,6 +16,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from executive.backend import ContactModel
 from executive.errors import Diagnostic, MissionError
 from executive.mission import (
     KIND_KEYS,
@@ -150,10 +151,12 @@ class _Loader:
         node.params = params
 
 
-def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None) -> BaseModel | None:
-    """Validate ``robot.settings``: one section per backend name; the selected one must exist."""
+def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
+              ) -> tuple[BaseModel | None, ContactModel | None]:
+    """Validate ``robot.settings``: one section per backend name; the selected one must exist.
+    Returns the selected backend's settings and its contact model (for the guard checks)."""
     if backends is None:
-        return None
+        return None, None
     base = ("robot", "settings")
     for name, section in spec.robot.settings.items():
         if name not in backends.entries:
@@ -172,7 +175,7 @@ def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
                else f"not installed{close_matches(selected, backends.entries)}; installed backends: "
                     f"{', '.join(sorted(backends.entries)) or 'none'}")
         loader.error(("robot", "backend"), f"robot.backend: backend '{selected}' is {why}")
-        return None
+        return None, None
     factory = backends.entries[selected]
     settings, _ = validate_model(factory.settings_model, spec.robot.settings.get(selected, {}), loader.loc,
                                  base + (selected,), prefix=f"robot.settings.{selected}.", context=loader.context)
@@ -181,7 +184,9 @@ def _settings(spec: MissionSpec, loader: _Loader, backends: Registry[Any] | None
         problem = check(settings, spec.robot.rate_hz)
         if problem:
             loader.error(("robot", "rate_hz"), f"robot.rate_hz: {problem}")
-    return settings
+    contact_model = getattr(factory, "contact_model", None)
+    contact = contact_model(settings) if settings is not None and contact_model is not None else None
+    return settings, contact
 
 
 def _override_text(entry: str | tuple[str, str]) -> str:
@@ -193,6 +198,7 @@ def check_mission(raw: Any, locator: Locator, skills: Registry[Any],
                   overrides: Sequence[str | tuple[str, str]] = ()) -> CheckedMission:
     """Validate parsed mission data. Raises MissionError with every problem found."""
     from executive.checks import check_tree
+    from executive.guards import check_guards
 
     loader = _Loader(locator, skills)
     if not isinstance(raw, dict):
@@ -209,7 +215,7 @@ def check_mission(raw: Any, locator: Locator, skills: Registry[Any],
             loader.state(raw["root"], str(raw.get("name", "mission")), (), ("root",), None)
         raise MissionError(loader.diags)
     assert isinstance(spec, MissionSpec)
-    settings = _settings(spec, loader, backends)
+    settings, contact = _settings(spec, loader, backends)
     for key in spec.blackboard:
         loader.check_name(key, ("blackboard", key), "blackboard key")
     root = loader.state(spec.root, spec.name, (), ("root",), None)
@@ -224,7 +230,7 @@ def check_mission(raw: Any, locator: Locator, skills: Registry[Any],
                                             "siblings to go to); put it on a child state", key=True)
         if not loader.diags and isinstance(root, SequenceNode):
             routes, diags = check_tree(root, spec, locator)
-            loader.diags += diags
+            loader.diags += diags or check_guards(root, spec, locator, contact, spec.robot.rate_hz)
     if loader.diags or not isinstance(root, SequenceNode):
         raise MissionError(loader.diags)
     return CheckedMission(spec, root, routes, locator.file, settings, locator,

@@ -16,9 +16,9 @@ becomes ``failed`` with the exception text as the reason.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar, Final, Generic, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, Final, Generic, Literal, TypeVar
 
 from pydantic import BaseModel
 
@@ -55,6 +55,32 @@ class Done:
 
 
 Status = _Running | Done
+
+
+@dataclass(frozen=True, slots=True)
+class GuardedMotion:
+    """A motion a skill makes that may run into contact and is ended by a force threshold.
+
+    The loader checks every one against the backend's contact stiffness and the mission's
+    force limit (``threshold + stiffness * travel before the stop <= limits.max_force_n``), so
+    a guard holds at every allowed control rate.
+
+    Attributes:
+        speed_mps: the motion's speed, m/s.
+        threshold_n: |F| that ends it, N.
+        checked_by: ``"hardware"``: the robot's own guard (``stop_on_force_n``), checked at
+            the backend's guard rate; ``"tick"``: the skill reads the force in ``tick()``,
+            once per control period.
+        speed_param: the parameter (dotted path) the speed comes from, for messages.
+        travel_m: the longest the motion can go into contact (e.g. one step), m; None when
+            unbounded.
+    """
+
+    speed_mps: float
+    threshold_n: float
+    checked_by: Literal["hardware", "tick"]
+    speed_param: str
+    travel_m: float | None = None
 
 
 class SkillParams(StrictModel):
@@ -132,6 +158,28 @@ class Skill(Generic[P]):
     def blackboard_writes(cls, params: BaseModel) -> frozenset[str]:
         """Keys this skill writes with these params. Override when a param names a key."""
         return frozenset(cls.writes)
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> Sequence[GuardedMotion]:
+        """The motions into possible contact this skill makes with these params (checked at
+        load time against the backend's contact stiffness). Override when the skill moves
+        toward contact and relies on a force threshold."""
+        return ()
+
+    @classmethod
+    def min_duration_s(cls, params: BaseModel) -> float | None:
+        """The least run time a state of this skill takes with these params, s: ``0.0`` when it
+        may end on its first tick (a zero-length wait), None when unknown (the default; taken
+        as "takes time"). The loader refuses cycles of states that all end at once."""
+        return None
+
+    @classmethod
+    def check_params(cls, params: BaseModel, limits: LimitsSpec) -> Sequence[tuple[str, str]]:
+        """Problems of these params under the mission's ``limits`` that the types cannot see
+        (a target outside the workspace box, a joint target out of range), as
+        ``(dotted param name, "expected ..., found ...")``. Checked at load time, before anything
+        moves. Override when a param is a target the robot will be sent to."""
+        return ()
 
     @classmethod
     def contract_example(cls) -> tuple[dict[str, Any], dict[str, Any]]:

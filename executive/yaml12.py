@@ -49,7 +49,7 @@ _MERGE = re.compile(r"^<<$")
 _SafeLoader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml's parser: ~10x faster
 
 
-class Yaml12Loader(_SafeLoader):  # type: ignore[misc,valid-type]
+class Yaml12Loader(_SafeLoader):
     """PyYAML's safe loader (no object construction from tags; libyaml's parser when PyYAML has
     it) with the YAML 1.2 core schema's implicit types."""
 

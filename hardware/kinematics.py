@@ -7,6 +7,8 @@ constant ``tcp2flange`` (the plug tip). All poses are 4x4 matrices in metres.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +19,9 @@ from hardware.errors import UnreachableError
 from hardware.transforms import FloatArray, invert
 
 N_JOINTS = 6
+UR5_JOINT_LIMITS_RAD = ((-2 * math.pi, 2 * math.pi), (-2 * math.pi, 2 * math.pi), (-math.pi, math.pi),
+                        (-2 * math.pi, 2 * math.pi), (-2 * math.pi, 2 * math.pi), (-2 * math.pi, 2 * math.pi))
+"""(lower, upper) range of each UR5 joint, rad, as in example-robot-data's URDF (a test checks)."""
 JOINT_NAMES = (
     "shoulder_pan_joint",
     "shoulder_lift_joint",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from pydantic import BaseModel
 
 from executive.params import ForceN, TorqueNm, param
 from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
@@ -19,6 +20,11 @@ class Wait(Skill[WaitParams]):
     name = "wait"
     Params = WaitParams
     outcomes = ("succeeded",)
+
+    @classmethod
+    def min_duration_s(cls, params: BaseModel) -> float:
+        assert isinstance(params, WaitParams)
+        return params.duration_s
 
     def start(self, ctx: SkillContext) -> None:
         self._end_s = ctx.now_s() + self.params.duration_s
@@ -42,6 +48,11 @@ class Hold(Skill[HoldParams]):
     Params = HoldParams
     outcomes = ("succeeded", "force_limit")
     failures = ("force_limit",)
+
+    @classmethod
+    def min_duration_s(cls, params: BaseModel) -> float | None:
+        assert isinstance(params, HoldParams)
+        return None if params.duration_s > 0 else 0.0  # a force_limit may end it sooner
 
     def start(self, ctx: SkillContext) -> None:
         stop_if_moving(ctx.robot)

@@ -5,12 +5,14 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import model_validator
+from pydantic import BaseModel, model_validator
 from scipy.spatial.transform import Rotation
 
+from executive.mission import LimitsSpec
 from executive.params import AccelMps2, ForceN, JointAccelRadps2, JointSpeedRadps, SpeedMps, param
-from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus, StopCause
+from hardware.kinematics import UR5_JOINT_LIMITS_RAD
 from skills.common import Vec3, Vec6, force_norm, motion_done, stop_if_moving
 
 
@@ -42,6 +44,14 @@ class MoveJoints(MotionSkill):
     @classmethod
     def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
         return {"q_rad": [3.404, -2.0, 2.2, -3.267, -1.8332, 0.0], "speed_radps": 1.0}, {}
+
+    @classmethod
+    def check_params(cls, params: BaseModel, limits: LimitsSpec) -> list[tuple[str, str]]:
+        assert isinstance(params, MoveJointsParams)
+        for i, (q, (lo, hi)) in enumerate(zip(params.q_rad, UR5_JOINT_LIMITS_RAD, strict=True)):
+            if not lo <= q <= hi:
+                return [(f"q_rad[{i}]", f"expected a joint angle in [{lo:.4f}, {hi:.4f}] rad, found {q:g}")]
+        return []
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params
@@ -84,6 +94,18 @@ class MoveToPose(MotionSkill):
     def blackboard_reads(cls, params: MoveToPoseParams) -> frozenset[str]:  # type: ignore[override]
         return frozenset([params.pose_key]) if params.pose_key else frozenset()
 
+    @classmethod
+    def check_params(cls, params: BaseModel, limits: LimitsSpec) -> list[tuple[str, str]]:
+        assert isinstance(params, MoveToPoseParams)
+        if params.position_m is None:
+            return []
+        box = limits.workspace_m
+        for i, axis in enumerate("xyz"):
+            if not box.min_m[i] <= params.position_m[i] <= box.max_m[i]:
+                return [(f"position_m[{i}]", f"expected {axis} inside limits.workspace_m [{box.min_m[i]:g}, "
+                                             f"{box.max_m[i]:g}] m, found {params.position_m[i]:g} m")]
+        return []
+
     def start(self, ctx: SkillContext) -> None:
         p = self.params
         if p.pose_key is not None:
@@ -118,6 +140,13 @@ class MoveRelative(MotionSkill):
     @classmethod
     def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
         return {"offset_m": [0.0, 0.0, 0.02], "speed_mps": 0.05}, {}
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        assert isinstance(params, MoveRelativeParams)
+        if params.stop_on_force_n is None:
+            return []
+        return [GuardedMotion(params.speed_mps, params.stop_on_force_n, "hardware", "speed_mps")]
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params

@@ -42,11 +42,13 @@ class Interrupts:
         self._installed = False
 
     def install(self) -> None:
-        """Install the handlers (idempotent). Only from the main thread."""
+        """Install the handlers (idempotent). Only from the main thread. A signal the parent
+        process set to be ignored (a background job's SIGINT, ``nohup``) stays ignored."""
         if self._installed:
             return
         for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._handle)
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                signal.signal(sig, self._handle)
         self._installed = True
 
     @property

@@ -166,8 +166,7 @@ class ChargingCell:
                 f"{self.physics_dt_s:.6f} s (physics.rate_hz={self.config.physics.rate_hz:g}), "
                 f"got {dt_s!r} s = {n:.3f} physics steps"
             )
-        self.robot.control_tick(n_int, self._physics_step)
-        self.detent.update()
+        self.robot.control_tick(n_int, self._physics_step, self.detent.update)
         self._steps += n_int
 
     def run_until_settled(self, timeout_s: float = 30.0, dt_s: float = 0.008) -> MotionStatus:

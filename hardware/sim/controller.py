@@ -1,11 +1,12 @@
 """The simulated UR5 controller: the :class:`~hardware.interface.Robot` the cell exposes.
 
 Per control tick (:meth:`SimRobot.control_tick`, called by ``ChargingCell.step``) the shared
-motion engine produces the joint setpoint for the end of the tick (pinocchio IK for Cartesian
-motions); each physics substep sends the linearly interpolated setpoint to PyBullet's joint
-position motors (UR5 effort limits), applies the mount springs, steps the physics and checks
-the force guard and the protective-stop limits on the filtered F/T reading, i.e. at the
-physics rate. Measured state (joints, F/T with noise) is sampled once per tick.
+motion engine produces joint setpoints at the controller's own rate (125 Hz, like a UR CB3,
+whatever the mission's control rate; pinocchio IK for Cartesian motions); each physics substep
+sends the linearly interpolated setpoint to PyBullet's joint position motors (UR5 effort
+limits), applies the mount springs, steps the physics and checks the force guard and the
+protective-stop limits on the filtered F/T reading, i.e. at the physics rate. Measured state
+(joints, F/T with noise) is sampled once per tick.
 """
 
 from __future__ import annotations
@@ -29,6 +30,10 @@ from hardware.kinematics import Ur5Kinematics
 from hardware.motion import MotionEngine
 from hardware.sim.tool import CompliantTool
 from hardware.transforms import FloatArray
+
+
+CONTROLLER_STEPS = 8
+"""Physics steps per cycle of the simulated controller (8 ms at 1 kHz: a UR CB3's 125 Hz)."""
 
 
 class SimRobot(EngineRobot):
@@ -66,49 +71,68 @@ class SimRobot(EngineRobot):
         return (np.array([s[0] for s in states]), np.array([s[1] for s in states]))
 
     # ------------------------------------------------------------------ control loop
-    def control_tick(self, n_substeps: int, step_fn: Callable[[], None]) -> None:
+    def control_tick(self, n_substeps: int, step_fn: Callable[[], None],
+                     on_controller_cycle: Callable[[], None] | None = None) -> None:
         """Run one control period of ``n_substeps`` physics steps (``step_fn`` steps the
-        world and the port). Blocks ~0.1 ms per substep."""
+        world and the port). Blocks ~0.1 ms per substep.
+
+        Like a real UR controller, the simulated one samples the motion engine's trajectory at
+        its own rate (:data:`CONTROLLER_STEPS` physics steps, 125 Hz), whatever the mission's
+        control rate, and interpolates between samples; ``on_controller_cycle`` runs after
+        each controller cycle (the cover's detent). The force guard and the protective-stop
+        limits are checked at every physics step."""
         t0 = self.time_s
-        t1 = t0 + n_substeps * self.dt
-        q_from = self._q_sent
-        # The guard of the motion running during this period, read before the engine moves the
-        # setpoint to t1: a move that the setpoint finishes within the period is still
-        # travelling in the physics until t1 and must stay guarded.
-        guard = self.engine.guard_force_n
-        q_to = self.engine.advance(t1).copy()
-        qd_to = (q_to - q_from) / (t1 - t0)
-        frozen = self.engine.status is MotionStatus.PROTECTIVE_STOP
         f_lim2 = self._limits.max_force_n ** 2
         m_lim2 = self._limits.max_torque_nm ** 2
-        g2 = math.inf if guard is None else guard * guard
         zero6 = [0.0] * 6
-        qd_list = qd_to.tolist()
-        q_k = q_from
-        for k in range(1, n_substeps + 1):
+        q_k = self._q_sent
+        frozen = self.engine.status is MotionStatus.PROTECTIVE_STOP
+        k = 0
+        while k < n_substeps:
+            k_end = min(n_substeps, k + CONTROLLER_STEPS)
+            n = k_end - k
+            q_from = q_k
+            # The guard of the motion running in this cycle, read before the engine moves the
+            # setpoint on: a move the setpoint finishes within the cycle is still travelling in
+            # the physics and must stay guarded.
+            guard = self.engine.guard_force_n
+            g2 = math.inf if guard is None else guard * guard
             if not frozen:
-                q_k = q_from + (k / n_substeps) * (q_to - q_from)
-            p.setJointMotorControlArray(
-                self.body, self.arm_ids, p.POSITION_CONTROL, targetPositions=q_k.tolist(),
-                targetVelocities=zero6 if frozen else qd_list,
-                forces=self._effort, positionGains=self._kp, velocityGains=self._kd,
-                physicsClientId=self.client)
-            self.tool.substep()
-            step_fn()
-            if frozen:
-                continue
-            w = self.tool.wrench_tcp() - self._wrench_offset
-            f2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-            if f2 > f_lim2 or w[3] * w[3] + w[4] * w[4] + w[5] * w[5] > m_lim2:
-                self.engine.protective_stop(lim.wrench_violation(self._limits, w) or "F/T limit")
-                self.engine.hold_at(q_k)
-                frozen = True
-            elif f2 > g2:
-                self.engine.guard_stop(t0 + k * self.dt, math.sqrt(f2), guard or 0.0)
-                self.engine.hold_at(q_k)
-                frozen = True
+                q_to = self.engine.advance(t0 + k_end * self.dt).copy()
+                frozen = self.engine.status is MotionStatus.PROTECTIVE_STOP
+            else:
+                q_to = q_from
+            qd_list = ((q_to - q_from) / (n * self.dt)).tolist()
+            held = frozen
+            for j in range(1, n + 1):
+                if not held:
+                    q_k = q_from + (j / n) * (q_to - q_from)
+                p.setJointMotorControlArray(
+                    self.body, self.arm_ids, p.POSITION_CONTROL, targetPositions=q_k.tolist(),
+                    targetVelocities=zero6 if held else qd_list,
+                    forces=self._effort, positionGains=self._kp, velocityGains=self._kd,
+                    physicsClientId=self.client)
+                self.tool.substep()
+                step_fn()
+                if frozen:
+                    continue
+                w = self.tool.wrench_tcp() - self._wrench_offset
+                f2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+                if f2 > f_lim2 or w[3] * w[3] + w[4] * w[4] + w[5] * w[5] > m_lim2:
+                    self.engine.protective_stop(lim.wrench_violation(self._limits, w) or "F/T limit")
+                    self.engine.hold_at(q_k)
+                    frozen = held = True
+                elif f2 > g2 and not held:
+                    # the engine brakes along the path from here, from the next controller cycle on
+                    self.engine.guard_stop(t0 + (k + j) * self.dt, math.sqrt(f2), guard or 0.0)
+                    self.engine.hold_at(q_k)
+                    held = True
+                    g2 = math.inf
+            if on_controller_cycle is not None:
+                on_controller_cycle()
+            k = k_end
         self._q_sent = q_k.copy()
-        self.time_s = t1
+        self.time_s = t0 + n_substeps * self.dt
         self._q, self._qd = self._read_joints()
         noise = self._rng.standard_normal(6)
         noise[:3] *= self._noise_std[0]

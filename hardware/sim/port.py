@@ -210,7 +210,8 @@ def port_urdf_text(cfg: CellConfig, detent_torque_nm: float, tag_mesh_path: str,
 
 
 class CoverDetent:
-    """Runs the bistable detent of the cover hinge (call :meth:`update` once per control tick).
+    """Runs the bistable detent of the cover hinge (call :meth:`update` once per controller
+    cycle, 125 Hz).
 
     Args:
         client: PyBullet client id; body: port body id; joint: hinge joint index.

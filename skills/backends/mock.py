@@ -9,6 +9,7 @@ from typing import Any
 from pydantic import Field
 
 from executive import telemetry as tm
+from executive.backend import ContactModel
 from executive.mission import LimitsSpec
 from executive.params import JointsRad, StrictModel, UnitVec3, Vec3M
 from hardware.mock import DEFAULT_HOME_Q_RAD, MockRobot, VirtualWall
@@ -83,6 +84,13 @@ class MockBackendFactory:
 
     name = "mock"
     settings_model = MockSettings
+
+    @staticmethod
+    def contact_model(settings: MockSettings) -> ContactModel | None:
+        """The wall's spring, checked at the mock's 1 kHz "physics rate"; no wall, no contact."""
+        if settings.wall is None:
+            return None
+        return ContactModel(settings.wall.stiffness_npm, MockRobot.PHYSICS_DT_S)
 
     def create(self, settings: MockSettings | None, limits: LimitsSpec, seed: int) -> MockBackend:
         return MockBackend(settings or MockSettings(), limits, seed)

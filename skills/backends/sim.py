@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import Field
 
 from executive import telemetry as tm
+from executive.backend import ContactModel
 from executive.mission import LimitsSpec
 from hardware.sim import CellConfig, ChargingCell
 from hardware.safety import release_contact
@@ -157,6 +158,13 @@ class SimBackendFactory:
 
     def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> SimBackend:
         return SimBackend(settings or SimSettings(), limits, seed)
+
+    @staticmethod
+    def contact_model(settings: SimSettings) -> ContactModel:
+        """The plug mount's stiffest spring (the environment is far stiffer, so the mount sets
+        the series stiffness), checked at every physics step."""
+        mount = settings.mount
+        return ContactModel(max(mount.axial_stiffness_npm, mount.lateral_stiffness_npm), 1.0 / settings.physics.rate_hz)
 
     @staticmethod
     def check_rate(settings: SimSettings, rate_hz: float) -> str | None:

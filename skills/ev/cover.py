@@ -11,9 +11,10 @@ from enum import Enum
 from typing import Literal
 
 import numpy as np
+from pydantic import BaseModel
 
 from executive.params import AccelMps2, ForceN, SpeedMps, param
-from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus, StopCause
 from hardware.transforms import translation
 from skills.common import force_norm, motion_done, stop_if_moving
@@ -84,6 +85,12 @@ class TouchCover(Skill[TouchParams]):
     @classmethod
     def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
         return {}, {"port2base": _nominal_port()}
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        assert isinstance(params, TouchParams)
+        return [GuardedMotion(params.fast_speed_mps, params.force_threshold_n, "hardware", "fast_speed_mps"),
+                GuardedMotion(params.contact_speed_mps, params.force_threshold_n, "hardware", "contact_speed_mps")]
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params
@@ -172,6 +179,11 @@ class LSlide(Skill[SlideParams]):
     @classmethod
     def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
         return {"slide_m": 0.01, "back_off_m": 0.01}, {"port2base": _nominal_port()}
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        assert isinstance(params, SlideParams)
+        return [GuardedMotion(params.speed_mps, params.probe_force_n, "hardware", "speed_mps")]
 
     def start(self, ctx: SkillContext) -> None:
         self._port = np.asarray(ctx.blackboard["port2base"], float)

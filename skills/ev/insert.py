@@ -14,10 +14,10 @@ from typing import Annotated
 import numpy as np
 
 from executive import telemetry as tm
-from pydantic import AfterValidator
+from pydantic import AfterValidator, BaseModel
 
 from executive.params import AccelMps2, ForceN, MissionFile, SpeedMps, param
-from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
 from perception.contact import ADVANCE, ContactClassifier, load_contact_model, wrench_features
 from perception.errors import PerceptionError
@@ -119,6 +119,14 @@ class SvmInsert(Skill[InsertParams]):
     @classmethod
     def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
         return {}, {"port2base": _nominal_port()}
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        """Each step is an unguarded move the skill watches in tick (max_force_n): its push into
+        contact is bounded by the longest step."""
+        assert isinstance(params, InsertParams)
+        step = max(params.free_step_m, params.step_m)
+        return [GuardedMotion(params.step_speed_mps, params.max_force_n, "tick", "step_speed_mps", travel_m=step)]
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params

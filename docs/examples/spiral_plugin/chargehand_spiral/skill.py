@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from executive.params import ForceN, SpeedMps, param
-from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 
 
 class SpiralParams(SkillParams):
@@ -32,6 +32,12 @@ class SpiralSearch(Skill[SpiralParams]):
     Params = SpiralParams
     outcomes = ("found", "not_found")
     failures = ("not_found",)
+
+    @classmethod
+    def guarded_motions(cls, params: SpiralParams) -> list[GuardedMotion]:  # type: ignore[override]
+        # the axial approach (admittance x force error) is watched in tick
+        return [GuardedMotion(params.admittance_mpsn * params.push_force_n, params.push_force_n, "tick",
+                              "admittance_mpsn")]
 
     def start(self, ctx: SkillContext) -> None:
         self._start = ctx.robot.state().tcp2base.copy()

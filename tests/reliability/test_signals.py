@@ -1,0 +1,77 @@
+"""Signals at every moment (issue 8, class 5): Ctrl-C or SIGTERM at any time, from the
+interpreter's start to its exit, ends ``chargehand run`` with exit code 3, no traceback, and a
+recording that verifies (when the run got far enough to open one); an interrupted campaign
+exits 3 and names the seeds that did not finish."""
+
+from __future__ import annotations
+
+import json
+import random
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.executive.helpers import BIN, REPO, rrd_verify
+
+
+def _run_and_signal(tmp: Path, delay_s: float, sig: int) -> tuple[int, str, Path]:
+    rrd = tmp / f"run-{delay_s:.3f}.rrd"
+    proc = subprocess.Popen([str(BIN / "chargehand"), "run", "missions/mock_demo.yaml", "--rrd", str(rrd), "--quiet"],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    time.sleep(delay_s)
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    out, _ = proc.communicate(timeout=120)
+    return proc.returncode, out, rrd
+
+
+def test_a_signal_at_a_random_moment_ends_with_exit_3_and_a_whole_recording(tmp_path: Path):
+    # the run takes ~2-4 s from start-up to exit on this machine: moments are spread over it
+    rng = random.Random(8)
+    moments = sorted(rng.uniform(0.05, 4.0) for _ in range(8))
+    for i, delay in enumerate(moments):
+        sig = signal.SIGINT if i % 2 == 0 else signal.SIGTERM
+        rc, out, rrd = _run_and_signal(tmp_path, delay, sig)
+        assert "Traceback" not in out, out
+        if rc == 0:  # the process had already exited: nothing to interrupt
+            assert "outcome: succeeded" in out
+            continue
+        assert rc == 3, f"{signal.Signals(sig).name} after {delay:.2f} s: exit {rc}\n{out}"
+        if rrd.exists():
+            verified = rrd_verify(rrd)
+            assert verified.returncode == 0, f"after {delay:.2f} s: {verified.stdout}{verified.stderr}"
+
+
+def test_two_signals_stop_hard_and_still_close_the_recording(tmp_path: Path):
+    rrd = tmp_path / "hard.rrd"
+    proc = subprocess.Popen([str(BIN / "chargehand"), "run", "missions/mock_demo.yaml", "--rrd", str(rrd)],
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert proc.stdout is not None
+    for line in proc.stdout:  # wait until the run is under way
+        if "-> touch" in line or "-> approach" in line:
+            break
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.3)  # two pending SIGINTs would be delivered as one
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 3 and "hard stop" in out and "Traceback" not in out
+    assert rrd_verify(rrd).returncode == 0
+
+
+@pytest.mark.slow
+def test_an_interrupted_campaign_exits_3_and_reports_the_unfinished_seeds(tmp_path: Path):
+    proc = subprocess.Popen([str(BIN / "chargehand"), "campaign", "missions/mock_demo.yaml", "--seeds", "0:6",
+                             "--jobs", "1", "--json"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    time.sleep(6.0)  # start-up, then a seed or two of ~2 s each
+    assert proc.poll() is None, "the campaign ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 3, err
+    report = json.loads(out)
+    assert report["interrupted"] and report["asked"] == 6
+    assert report["unfinished_seeds"] and len(report["unfinished_seeds"]) + report["runs"] == 6
+    assert "Traceback" not in err
