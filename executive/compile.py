@@ -369,7 +369,7 @@ class _Compiler:
             failed = self.chart[self.finals[(root, FAILED, False)]]
             for child in root.children.values():
                 self.chart[self.out.ids[child]].to(failed, event=START_ERROR_EVENT)
-        self.out.order = self._document_order(root)
+        self.out.order = _document_order(self, root)
         clash = [k for k in attrs if hasattr(StateChart, k)]
         if clash:
             raise ChargehandError(f"internal: chart ids clash with StateChart attributes: {clash}")
@@ -381,28 +381,28 @@ class _Compiler:
                                   f"compiled mission: {exc}") from exc
         return self.out
 
-    def _document_order(self, root: StateNode) -> list[str]:
-        """Chart ids in file order: each state, then its retry wait, then its scope's finals."""
-        order: list[str] = []
+def _document_order(compiler: _Compiler, root: StateNode) -> list[str]:
+    """Chart ids in file order: each state, then its retry wait, then its scope's finals."""
+    order: list[str] = []
 
-        def finals_of(owner: StateNode, region: bool) -> list[str]:
-            return [f for (o, _, r), f in self.finals.items() if o is owner and r is region]
+    def finals_of(owner: StateNode, region: bool) -> list[str]:
+        return [f for (o, _, r), f in compiler.finals.items() if o is owner and r is region]
 
-        def visit(kids: Iterable[StateNode], owner: StateNode, region: bool) -> None:
-            for child in kids:
-                order.append(self.out.ids[child])
-                if isinstance(child, ParallelNode):
-                    for reg in child.children.values():
-                        order.append(self.region_ids[reg])
-                        visit([reg], reg, True)
-                elif isinstance(child, SequenceNode):
-                    visit(child.children.values(), child, False)
-                if child in self.out.wait_ids:
-                    order.append(self.out.wait_ids[child])
-            order.extend(finals_of(owner, region))
+    def visit(kids: Iterable[StateNode], owner: StateNode, region: bool) -> None:
+        for child in kids:
+            order.append(compiler.out.ids[child])
+            if isinstance(child, ParallelNode):
+                for reg in child.children.values():
+                    order.append(compiler.region_ids[reg])
+                    visit([reg], reg, True)
+            elif isinstance(child, SequenceNode):
+                visit(child.children.values(), child, False)
+            if child in compiler.out.wait_ids:
+                order.append(compiler.out.wait_ids[child])
+        order.extend(finals_of(owner, region))
 
-        visit(root.children.values(), root, False)
-        return order
+    visit(root.children.values(), root, False)
+    return order
 
 
 def compile_mission(mission: CheckedMission, hooks: Hooks) -> CompiledMission:

@@ -20,9 +20,13 @@ import math
 
 import numpy as np
 
+from executive.telemetry import Scalars
+
 PARTS = ("executive", "skills", "backend", "observers")
 """The parts a cycle is split into, in the order of :meth:`CycleMeter.parts_us`."""
 
+_CYCLE_NAMES = ("total (us)", "executive (us)", "skills (us)", "backend (us)", "observers (us)")
+_DEADLINE_NAMES = ("worst overrun (us)", "deadline misses")
 _BIN_RATIO = 1.02
 _MIN_NS = 1_000
 _BINS = int(math.log(1e10 / _MIN_NS) / math.log(_BIN_RATIO)) + 2
@@ -87,6 +91,14 @@ class CycleMeter:
         index = int(np.searchsorted(cum, max(1.0, rank)))
         upper_ns = _MIN_NS * _BIN_RATIO ** index
         return float(min(upper_ns, self.max_ns) / 1000.0)
+
+    def records(self) -> tuple[Scalars, Scalars]:
+        """The last cycle as telemetry: ``plots/cycle/time_us`` (total and each part, us) and
+        ``plots/cycle/deadline`` (worst overrun so far, us; misses so far)."""
+        parts = self.last_parts_ns
+        return (Scalars("plots/cycle/time_us", (self.last_total_ns / 1e3, parts[0] / 1e3, parts[1] / 1e3,
+                                                parts[2] / 1e3, parts[3] / 1e3), _CYCLE_NAMES),
+                Scalars("plots/cycle/deadline", (self.worst_overrun_ns / 1e3, float(self.misses)), _DEADLINE_NAMES))
 
     def summary(self) -> dict[str, float | int]:
         """Figures for the run's result: p50/p99/max cycle (us), misses, worst overrun (us)."""

@@ -32,7 +32,7 @@ from executive.load import CheckedMission
 from executive.observers.base import RunInfo, RunResult
 from executive.session import ChartSession
 from executive.skill import Done
-from executive.telemetry import Record, Scalars
+from executive.telemetry import Record
 from executive.timers import Timers
 from executive.tree import ParallelNode, SkillNode, StateNode
 
@@ -72,7 +72,7 @@ class Runner:
         self.time_budget_s = float(time_budget_s or mission.root.spec.timeout_s or DEFAULT_TIME_BUDGET_S)
         self.bus = ObserverBus(observers)
         self.backend_name = backend_name
-        self._info = dict(info or {})
+        self.info = dict(info or {})
         self._backend_observe = getattr(backend, "observe", None)
         self.blackboard = Blackboard(mission.spec.blackboard, on_write=self._bb_written)
         self.timers, self.visits, self.meter = Timers(), Visits(), CycleMeter(self.period_s)
@@ -86,7 +86,7 @@ class Runner:
         self.result: RunResult | None = None
         self.paused = False
         self._started = False
-        self._wall_t0 = 0.0
+        self.wall_t0 = 0.0
 
     # -- public API --------------------------------------------------------------------------
     @property
@@ -109,8 +109,8 @@ class Runner:
         if self._started:
             raise RunError("the run has already started")
         self._started = True
-        self._wall_t0 = time.time()
-        self.bus.run_start(self._run_info())
+        self.wall_t0 = time.time()
+        self.bus.run_start(_run_info(self))
         for record in self.backend.static_telemetry():
             self.bus.record(record, 0, 0.0)
         self.chart.start()
@@ -122,8 +122,8 @@ class Runner:
         if self._started:
             raise RunError("the run has already started; preempt() it instead")
         self._started = True
-        self._wall_t0 = time.time()
-        self.bus.run_start(self._run_info())
+        self.wall_t0 = time.time()
+        self.bus.run_start(_run_info(self))
         self.ending.request_hard_stop(0)
         self._finish("preempted", reason=reason)
         assert self.result is not None
@@ -230,17 +230,10 @@ class Runner:
             self.bus.tick(tick, t)
             for record in self.backend.telemetry(tick):
                 self.bus.record(record, tick, t)
-            self._publish_cycle(tick, t)
+            for record in self.meter.records():
+                self.bus.record(record, tick, t)
             self.meter.add(_BACKEND, t1 - t0)
             self.meter.add(_OBSERVERS, _now_ns() - t1)
-
-    def _publish_cycle(self, tick: int, t: float) -> None:
-        m = self.meter
-        parts = m.last_parts_ns
-        self.bus.record(Scalars("plots/cycle/time_us", (m.last_total_ns / 1e3, parts[0] / 1e3, parts[1] / 1e3,
-                                                         parts[2] / 1e3, parts[3] / 1e3), _CYCLE_NAMES), tick, t)
-        self.bus.record(Scalars("plots/cycle/deadline", (m.worst_overrun_ns / 1e3, float(m.misses)), _DEADLINE_NAMES),
-                        tick, t)
 
     def _finish_skill(self, node: SkillNode, done: Done) -> None:
         failures = node.skill_cls.failures if node.skill_cls is not None else ()
@@ -256,18 +249,6 @@ class Runner:
         return True
 
     # -- helpers -----------------------------------------------------------------------------
-    def _run_info(self) -> RunInfo:
-        compiled = self.compiled
-        leaves = compiled.lane_labels()
-        regions = [r.path_str for n in self.mission.root.walk() if isinstance(n, ParallelNode)
-                   for r in n.children.values()]
-        settings = self.mission.backend_settings
-        return RunInfo(self.mission.name, self.mission.file, self.backend_name, self.seed, self.rate_hz,
-                       tuple(leaves), tuple(regions), self._wall_t0, overrides=self.mission.overrides,
-                       mission_sha256=self.mission.text_sha256,
-                       backend_settings=settings.model_dump(mode="json") if settings is not None else {},
-                       paced=self.paced, time_budget_s=self.time_budget_s, **self._info)
-
     def _publish(self, record: Record) -> None:
         if self._backend_observe is not None:
             self._backend_observe(record)
@@ -304,14 +285,22 @@ class Runner:
         summary.update(self.meter.summary())
         summary["observer_drops"] = self.bus.dropped
         self.result = self.ending.result(outcome, reason, fault, safety, self.skills.refusals,
-                                         self.clock.ticks, now, time.time() - self._wall_t0,
+                                         self.clock.ticks, now, time.time() - self.wall_t0,
                                          self.visits.done, summary)
         self.bus.run_end(self.result)
         self.bus.close()
 
 
-_CYCLE_NAMES = ("total (us)", "executive (us)", "skills (us)", "backend (us)", "observers (us)")
-_DEADLINE_NAMES = ("worst overrun (us)", "deadline misses")
+def _run_info(runner: Runner) -> RunInfo:
+    """What the observers are told when ``runner`` starts."""
+    compiled, mission = runner.compiled, runner.mission
+    regions = [r.path_str for n in mission.root.walk() if isinstance(n, ParallelNode) for r in n.children.values()]
+    settings = mission.backend_settings
+    return RunInfo(mission.name, mission.file, runner.backend_name, runner.seed, runner.rate_hz,
+                   tuple(compiled.lane_labels()), tuple(regions), runner.wall_t0, overrides=mission.overrides,
+                   mission_sha256=mission.text_sha256,
+                   backend_settings=settings.model_dump(mode="json") if settings is not None else {},
+                   paced=runner.paced, time_budget_s=runner.time_budget_s, **runner.info)
 
 
 def _short(value: Any) -> str:

@@ -39,9 +39,9 @@ __all__ = [
     "LimitViolation",
     "MotionStatus",
     "Robot",
-    "StopCause",
     "RobotState",
     "SafetyLimits",
+    "StopCause",
 ]
 
 

@@ -8,7 +8,6 @@ constant ``tcp2flange`` (the plug tip). All poses are 4x4 matrices in metres.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,7 +139,7 @@ class Ur5Kinematics:
         model, data, fid = self.model, self.data, self._tcp_id
         err = np.zeros(6)
         it = 0
-        for it in range(1, max_iterations + 1):
+        for _it in range(1, max_iterations + 1):
             pin.framesForwardKinematics(model, data, q)
             current = data.oMf[fid]
             err = pin.log6(current.actInv(target_world)).vector  # in the TCP (local) frame

@@ -8,6 +8,7 @@ so a backend can latch a protective stop at its own rate without raising in its 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from hardware.errors import LimitViolation
 from hardware.interface import SafetyLimits
@@ -80,8 +81,9 @@ def check_joint_speed(limits: SafetyLimits, speed_radps: float, accel_radps2: fl
     _check_max("joint speed", speed_radps, limits, "max_joint_speed_radps", "rad/s")
 
 
-def joint_rates_violation(limits: SafetyLimits, qd_radps: FloatArray, where: str) -> str | None:
+def joint_rates_violation(limits: SafetyLimits, qd_radps: ArrayLike, where: str) -> str | None:
     """Message when any joint rate (6,) exceeds ``max_joint_speed_radps``, else None."""
+    qd_radps = np.asarray(qd_radps, dtype=np.float64)
     worst = int(np.argmax(np.abs(qd_radps)))
     if abs(qd_radps[worst]) > limits.max_joint_speed_radps:
         return (

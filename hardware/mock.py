@@ -9,7 +9,6 @@ returns a uniform gray image with plausible intrinsics. Time advances only in :m
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np

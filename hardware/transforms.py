@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
@@ -29,10 +29,10 @@ def pose_from_pos_quat(pos_m: Sequence[float], q_xyzw: Sequence[float]) -> Float
     return pose_from_pos_rotmat(pos_m, Rotation.from_quat(q_xyzw).as_matrix())
 
 
-def pose_from_pos_rpy(pos_m: Sequence[float], rpy_rad: Sequence[float]) -> FloatArray:
+def pose_from_pos_rpy(pos_m: ArrayLike, rpy_rad: ArrayLike) -> FloatArray:
     """Pose from a position (metres) and fixed-axis roll, pitch, yaw (rad, URDF convention:
     ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``)."""
-    return pose_from_pos_rotmat(pos_m, Rotation.from_euler("xyz", rpy_rad).as_matrix())
+    return pose_from_pos_rotmat(np.asarray(pos_m, dtype=np.float64), Rotation.from_euler("xyz", rpy_rad).as_matrix())
 
 
 def pose_from_pos_rotvec(pos_m: Sequence[float], rotvec_rad: Sequence[float]) -> FloatArray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,16 +52,19 @@ class CalibrateSimCommand(CalibrateCommand):
         super().configure_hand_eye(parser)
         parser.add_argument("--sim", action="store_true",
                             help="take views from the simulated cell; --poses is then the number of views (default 20)")
-        parser.add_argument("--seed", type=int, default=0, help="with --sim: seed of the cell and of the view poses, default 0")
+        parser.add_argument("--seed", type=int, default=0,
+                            help="with --sim: seed of the cell and of the view poses, default 0")
         parser.add_argument("--estimate-intrinsics", action="store_true",
-                            help="with --sim: estimate the intrinsics from the same images instead of using the camera's")
+                            help="with --sim: estimate the intrinsics from the same images instead of using "
+                                 "the camera's")
 
     def default_board(self, args: argparse.Namespace) -> Chessboard | None:
         if getattr(args, "sim", False):
             from hardware.sim.config import CellConfig  # the cell's modules load on use: `chargehand --help` stays fast
 
             board = CellConfig().chessboard
-            return Chessboard(tuple(board.inner_corners), board.square_m * 1000.0)
+            cols, rows = board.inner_corners
+            return Chessboard((cols, rows), board.square_m * 1000.0)
         return None
 
     def execute(self, args: argparse.Namespace) -> int:
@@ -75,11 +79,13 @@ class CalibrateSimCommand(CalibrateCommand):
             raise InvalidInput("--intrinsics and --estimate-intrinsics exclude each other")
         args.pose_count = _pose_count(args.poses)
         if args.board is not None or args.square_mm is not None:
-            cell, given = self.default_board(args), self.board(argparse.Namespace(board=args.board, square_mm=args.square_mm))
+            cell = self.default_board(args)
+            given = self.board(argparse.Namespace(board=args.board, square_mm=args.square_mm))
             assert cell is not None
             if (given.inner_corners, given.square_mm) != (cell.inner_corners, cell.square_mm):
                 raise InvalidInput(f"--board {args.board} --square-mm {args.square_mm}: the simulated cell's board has "
-                                   f"{cell.inner_corners[0]}x{cell.inner_corners[1]} inner corners of {cell.square_mm:g} mm "
+                                   f"{cell.inner_corners[0]}x{cell.inner_corners[1]} inner corners of "
+                                   f"{cell.square_mm:g} mm "
                                    "(leave both out with --sim)")
 
     def hand_eye_comment(self, args: argparse.Namespace, views: CollectedViews) -> str:
@@ -90,7 +96,8 @@ class CalibrateSimCommand(CalibrateCommand):
     def collect(self, args: argparse.Namespace) -> CollectedViews:
         if not getattr(args, "sim", False):
             if getattr(args, "estimate_intrinsics", False):
-                raise InvalidInput("--estimate-intrinsics is for --sim (without --intrinsics, real images are used to estimate them)")
+                raise InvalidInput("--estimate-intrinsics is for --sim (without --intrinsics, real images are used "
+                                   "to estimate them)")
             return super().collect(args)
         from skills.tools.handeye_sim import collect_sim_views
 
@@ -100,7 +107,8 @@ class CalibrateSimCommand(CalibrateCommand):
         except HardwareError as error:
             raise SimulationFailed(f"simulated calibration run (seed {args.seed}): {error}") from error
         print(f"drove the simulated arm to {len(views.images)} views in {time.perf_counter() - start:.1f} s wall"
-              + (f" ({len(views.skipped)} candidate view(s) skipped: unsafe path or board not in clear view)" if views.skipped else ""),
+              + (f" ({len(views.skipped)} candidate view(s) skipped: unsafe path or board not in clear view)"
+                 if views.skipped else ""),
               file=self.out)
         camera = CameraIntrinsics(views.camera_matrix_px, views.dist_coeffs, views.image_size_px)
         source = (f"simulated cell, seed {args.seed}: {len(views.images)} views of the {views.board_inner_corners[0]}x"
@@ -160,8 +168,10 @@ class TrainContactSimCommand(TrainContactCommand):
 
     def configure_source(self, parser: argparse.ArgumentParser) -> None:
         super().configure_source(parser)
-        parser.add_argument("--sim", action="store_true", help="collect the samples in the simulated cell instead of --csv")
-        parser.add_argument("--samples", type=int, default=400, help="with --sim: in-contact samples to collect, default 400")
+        parser.add_argument("--sim", action="store_true",
+                            help="collect the samples in the simulated cell instead of --csv")
+        parser.add_argument("--samples", type=int, default=400,
+                            help="with --sim: in-contact samples to collect, default 400")
         parser.add_argument("--save-csv", type=Path, default=None,
                             help="with --sim: also write the collected samples (Fx,Fy,Fz,Mx,My,Mz,label) to this CSV")
 
@@ -192,7 +202,8 @@ class TrainContactSimCommand(TrainContactCommand):
 
             save_contact_csv(args.save_csv, data.wrenches, data.labels)
             print(f"samples written to {args.save_csv}", file=self.out)
-        return data.wrenches, data.labels, data.episode_ids  # folds keep each insertion episode whole
+        # folds keep each insertion episode whole (labels and episode ids are integer arrays)
+        return cast(tuple[NDArray[np.float64], ...], (data.wrenches, data.labels, data.episode_ids))
 
 
 __all__ = ["CalibrateSimCommand", "SimulationFailed", "TrainContactSimCommand"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, model_validator
@@ -16,11 +16,11 @@ from hardware.kinematics import UR5_JOINT_LIMITS_RAD
 from skills.common import Vec3, Vec6, force_norm, motion_done, stop_if_moving
 
 
-class MotionSkill(Skill):  # type: ignore[type-arg]
+class MotionSkill(Skill):
     """Base of skills that send one motion command in ``start``: done when the motion is,
     'failed' on a protective stop or an unexpected stop; ``stop`` brakes a running motion."""
 
-    outcomes = ("succeeded",)
+    outcomes: ClassVar[tuple[str, ...]] = ("succeeded",)
 
     def tick(self, ctx: SkillContext) -> Status:
         return motion_done(ctx.robot.state(), self.name) or RUNNING
@@ -42,7 +42,7 @@ class MoveJoints(MotionSkill):
     Params = MoveJointsParams
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"q_rad": [3.404, -2.0, 2.2, -3.267, -1.8332, 0.0], "speed_radps": 1.0}, {}
 
     @classmethod
@@ -84,7 +84,7 @@ class MoveToPose(MotionSkill):
     Params = MoveToPoseParams
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         target = np.eye(4)
         target[:3, :3] = Rotation.from_rotvec([0.0, np.pi / 2, 0.0]).as_matrix()
         target[:3, 3] = (0.45, 0.15, 0.5)
@@ -135,10 +135,10 @@ class MoveRelative(MotionSkill):
 
     name = "move_relative"
     Params = MoveRelativeParams
-    outcomes = ("succeeded", "contact")
+    outcomes: ClassVar[tuple[str, ...]] = ("succeeded", "contact")
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"offset_m": [0.0, 0.0, 0.02], "speed_mps": 0.05}, {}
 
     @classmethod

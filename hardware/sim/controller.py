@@ -31,7 +31,6 @@ from hardware.motion import MotionEngine
 from hardware.sim.tool import CompliantTool
 from hardware.transforms import FloatArray
 
-
 CONTROLLER_STEPS = 8
 """Physics steps per cycle of the simulated controller (8 ms at 1 kHz: a UR CB3's 125 Hz)."""
 

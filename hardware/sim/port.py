@@ -145,7 +145,7 @@ def housing_visual_obj(cfg: CellConfig, segments_per_side: int = 4) -> str:
     faces += [(last + i + 1, last + (i + 1) % m + 1, centre) for i in range(m)]
     for f in faces:
         lines.append("f {} {} {}".format(*f))
-        lines.append("f {} {} {}".format(f[0], f[2], f[1]))
+        lines.append(f"f {f[0]} {f[2]} {f[1]}")
     return "\n".join(lines) + "\n"
 
 

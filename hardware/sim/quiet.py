@@ -15,7 +15,7 @@ def import_pybullet_quietly() -> None:
     try:
         fd = sys.stderr.fileno()
     except (AttributeError, OSError, ValueError):  # no real stderr (e.g. captured): import as is
-        import pybullet  # noqa: F401
+        import pybullet
         return
     sys.stderr.flush()
     saved = os.dup(fd)

@@ -10,10 +10,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from hardware.sim.config import CellConfig, PoseSettings
 from hardware.transforms import FloatArray, pose_from_pos_rotmat, pose_from_pos_rpy
-from scipy.spatial.transform import Rotation
 
 #: Port axes in ``base`` for zero yaw/tilt/roll: x right (-y base), y down (-z), z = +x base.
 PORT_ROT0 = np.column_stack([(0.0, -1.0, 0.0), (0.0, 0.0, -1.0), (1.0, 0.0, 0.0)])

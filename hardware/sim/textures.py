@@ -73,7 +73,7 @@ def aruco_tag_image(
     """A white tag of ``size_m`` with a centred ``DICT_4X4_50`` marker whose side is 80 % of the
     short edge (so the marker side is 19.2 mm for the default 34 x 24 mm tag). Needs cv2."""
     try:
-        import cv2  # noqa: PLC0415 - optional dependency
+        import cv2
     except ImportError as exc:  # pragma: no cover - cv2 is a project dependency
         raise ConfigError("tag.kind='aruco' needs opencv (cv2.aruco); it is not installed") from exc
     width = int(round(size_m[0] * px_per_m))

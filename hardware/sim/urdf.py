@@ -12,7 +12,7 @@ from hardware.transforms import FloatArray, rpy_from_rotmat
 Rgba = tuple[float, float, float, float]
 
 
-def _fmt(values: Sequence[float]) -> str:
+def _fmt(values: Sequence[float] | FloatArray) -> str:
     return " ".join(f"{float(v):.9g}" for v in values)
 
 
@@ -115,7 +115,7 @@ def cylinder_inertia(
 
 def robot_xml(name: str, links: Sequence[Link], joints: Sequence[Joint]) -> str:
     """A complete ``<robot>`` document."""
-    return (f'<?xml version="1.0"?>\n<robot name="{name}">' + "".join(l.xml() for l in links)
+    return (f'<?xml version="1.0"?>\n<robot name="{name}">' + "".join(link.xml() for link in links)
             + "".join(j.xml() for j in joints) + "</robot>\n")
 
 

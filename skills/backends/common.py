@@ -26,8 +26,8 @@ def safety_limits(spec: LimitsSpec) -> SafetyLimits:
         max_joint_speed_radps=spec.max_joint_speed_radps,
         max_force_n=spec.max_force_n,
         max_torque_nm=spec.max_torque_nm,
-        workspace_min_m=tuple(spec.workspace_m.min_m),
-        workspace_max_m=tuple(spec.workspace_m.max_m),
+        workspace_min_m=spec.workspace_m.min_m,
+        workspace_max_m=spec.workspace_m.max_m,
     )
 
 
@@ -71,7 +71,7 @@ class RobotTelemetry:
         """Keep the TCP path bounded: a point only when the TCP moved ``PATH_STEP_M``, and
         every other point dropped when it reaches ``MAX_PATH_POINTS`` (the cost per record
         stays bounded however long the run)."""
-        p = tuple(float(v) for v in point)
+        p = (float(point[0]), float(point[1]), float(point[2]))
         if self._path and sum((a - b) ** 2 for a, b in zip(p, self._path[-1], strict=True)) < self.PATH_STEP_M ** 2:
             return
         self._path.append(p)

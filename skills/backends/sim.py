@@ -16,8 +16,8 @@ from pydantic import Field
 from executive import telemetry as tm
 from executive.backend import ContactModel
 from executive.mission import LimitsSpec
-from hardware.sim import CellConfig, ChargingCell
 from hardware.safety import release_contact
+from hardware.sim import CellConfig, ChargingCell
 from hardware.sim.tool import MOUNT_JOINTS
 from hardware.transforms import invert, pose_from_pos_quat
 from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits

@@ -13,9 +13,8 @@ from typing import Annotated, Any, Literal
 import cv2
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
-
 from pydantic import AfterValidator
+from scipy.spatial.transform import Rotation
 
 from executive.params import MissionFile, param
 from executive.skill import SkillParams
@@ -36,7 +35,7 @@ def load_template(path: str) -> NDArray[np.uint8]:
     image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
     if image is None or image.size == 0:
         raise ValueError(f"expected an image file (PNG, JPEG), found '{path}' that OpenCV cannot read")
-    return image
+    return np.asarray(image, dtype=np.uint8)
 
 
 @lru_cache(maxsize=8)
@@ -148,4 +147,4 @@ def average_poses(poses: list[FloatArray]) -> FloatArray:
 
 def frame_image(frame: CameraFrame) -> NDArray[np.uint8]:
     """The frame as BGR (what OpenCV-based detectors expect)."""
-    return cv2.cvtColor(frame.image_rgb, cv2.COLOR_RGB2BGR)
+    return np.asarray(cv2.cvtColor(frame.image_rgb, cv2.COLOR_RGB2BGR), dtype=np.uint8)

@@ -47,7 +47,7 @@ class Approach(MotionSkill):
     reads = ("port2base",)
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"standoff_m": 0.15}, {"port2base": _nominal_port()}
 
     def start(self, ctx: SkillContext) -> None:
@@ -83,7 +83,7 @@ class TouchCover(Skill[TouchParams]):
     writes = ("port2base", "cover_contact_m")
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {}, {"port2base": _nominal_port()}
 
     @classmethod
@@ -125,7 +125,7 @@ class TouchCover(Skill[TouchParams]):
             return Done("no_contact", f"no contact up to {p.overshoot_m * 1000:.1f} mm past the expected face")
         return motion_done(state, self.name) or RUNNING
 
-    def _contact(self, ctx: SkillContext, state) -> Done:  # type: ignore[no-untyped-def]
+    def _contact(self, ctx: SkillContext, state) -> Done:
         p = self.params
         z = float(tcp_in_port(state, self._port)[2])
         error = z - (p.cover_face_z_m + p.compression_m)
@@ -157,7 +157,8 @@ class SlideParams(SkillParams):
     slide_speed_mps: SpeedMps = param(0.02, doc="slide speed")
     back_off_m: float = param(0.05, unit="m", gt=0, le=0.3, doc="retreat along the axis after the slide")
     probe_point_m: tuple[float, float] = param((0.0, -0.02), unit="m",
-                                               doc="a point (port x, y) the closed cover hides and the open one leaves free")
+                                               doc="a point (port x, y) the closed cover hides and the open "
+                                                   "one leaves free")
     probe_depth_m: float = param(0.0015, unit="m", gt=0, le=0.004,
                                  doc="probe this far past the closed cover face (stays in front of the housing)")
     probe_force_n: ForceN = param(4.0, doc="contact at the probe means the cover is shut")
@@ -177,7 +178,7 @@ class LSlide(Skill[SlideParams]):
     reads = ("port2base",)
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"slide_m": 0.01, "back_off_m": 0.01}, {"port2base": _nominal_port()}
 
     @classmethod

@@ -12,10 +12,9 @@ from importlib import resources
 from typing import Annotated
 
 import numpy as np
-
-from executive import telemetry as tm
 from pydantic import AfterValidator, BaseModel
 
+from executive import telemetry as tm
 from executive.params import AccelMps2, ForceN, MissionFile, SpeedMps, param
 from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
@@ -70,7 +69,7 @@ class Align(MotionSkill):
     reads = ("port2base",)
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"pre_insert_m": 0.2}, {"port2base": _nominal_port()}
 
     def start(self, ctx: SkillContext) -> None:
@@ -117,7 +116,7 @@ class SvmInsert(Skill[InsertParams]):
     reads = ("port2base",)
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {}, {"port2base": _nominal_port()}
 
     @classmethod

@@ -12,6 +12,7 @@ import math
 
 import cv2
 import numpy as np
+from pydantic import model_validator
 
 from executive import telemetry as tm
 from executive.params import param
@@ -30,7 +31,6 @@ from skills.ev.common import (
     tag_detector,
     validate_tag_params,
 )
-from pydantic import model_validator
 
 
 class LocateParams(SkillParams):
@@ -63,7 +63,7 @@ def outline_px(tag2camera: FloatArray, camera_matrix: FloatArray, dist: FloatArr
     corners = np.array([[0, 0, 0], [w, 0, 0], [w, h, 0], [0, h, 0], [0, 0, 0]], float)
     rvec, _ = cv2.Rodrigues(tag2camera[:3, :3])
     pts, _ = cv2.projectPoints(corners, rvec, tag2camera[:3, 3], camera_matrix, dist)
-    return pts.reshape(-1, 2)
+    return np.asarray(pts, dtype=np.float64).reshape(-1, 2)
 
 
 class LocatePort(Skill[LocateParams]):
@@ -77,7 +77,7 @@ class LocatePort(Skill[LocateParams]):
     writes = ("port2base", "tag2base", "cover_tilt_deg")
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         """The simulated tag's template and the nominal camera mount, written to a temp dir."""
         import tempfile
         from pathlib import Path

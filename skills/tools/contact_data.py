@@ -1,10 +1,11 @@
 """Labelled F/T samples for the insertion gate, from insertions in the simulated cell.
 
 Each episode opens the cover (teleported open), places the plug in front of the true socket
-with a random lateral offset (0-3.5 mm) and tilt (0-0.5 deg, the error of the port estimate), tares the F/T sensor, and then
-steps into the socket the way ``svm_insert`` does (step, settle, average the wrench) but always
-advancing. Each decision point in contact (|F| >= ``contact_force_n``; without contact there is
-nothing to classify and ``svm_insert`` simply advances) becomes one sample, labelled from the
+with a random lateral offset (0-3.5 mm) and tilt (0-0.5 deg, the error of the port estimate),
+tares the F/T sensor, and then steps into the socket the way ``svm_insert`` does (step, settle,
+average the wrench) but always advancing. Each decision point in contact
+(|F| >= ``contact_force_n``; without contact there is nothing to classify and ``svm_insert``
+simply advances) becomes one sample, labelled from the
 ground truth: 1 (advance: aligned, the plug goes in with low force) when the plug tip is within
 ``aligned_max_offset_m`` of the socket axis, else 0 (misaligned or jammed). An episode ends
 when the plug is seated, the push exceeds a limit, or the tip stops progressing.
@@ -123,7 +124,7 @@ def collect_contact_data(samples: int = 400, seed: int = 0, config: CellConfig |
         for i, (wrench, offset) in enumerate(zip(ws, lat, strict=True)):
             if np.linalg.norm(wrench[:3]) < settings.contact_force_n:
                 continue  # no contact: nothing to classify
-            seated_or_progress = i + 1 == len(ws) and offset <= settings.aligned_max_offset_m or (
+            seated_or_progress = (i + 1 == len(ws) and offset <= settings.aligned_max_offset_m) or (
                 i + 1 < len(ws) and ds[i + 1] - ds[i] > 0.5 * settings.step_m)
             labels.append(1 if offset <= settings.aligned_max_offset_m and seated_or_progress else 0)
             wrenches.append(wrench)

@@ -25,6 +25,7 @@ returned to the last view and that candidate skipped.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,7 +58,7 @@ def arm_polyline(kin: Ur5Kinematics, q_rad: FloatArray) -> FloatArray:
 def _densify(vertices: FloatArray, step_m: float = 0.03) -> FloatArray:
     """Points (M, 3) every ``step_m`` or closer along a polyline (N, 3)."""
     out = [vertices[:1]]
-    for a, b in zip(vertices[:-1], vertices[1:]):
+    for a, b in itertools.pairwise(vertices):
         n = max(1, int(np.ceil(np.linalg.norm(b - a) / step_m)))
         out.append(a + np.outer(np.arange(1, n + 1) / n, b - a))
     return np.concatenate(out)
@@ -140,8 +141,10 @@ def camera_poses(board2base: FloatArray, board_size_m: tuple[float, float], coun
     poses: list[FloatArray] = []
     while len(poses) < count:
         n = min(block, count - len(poses)) if settings.stratified else 1
-        strata = (np.array([rng.permutation(n) for _ in range(4)]) + rng.uniform(size=(4, n))) / n if settings.stratified \
-            else rng.uniform(size=(4, 1))
+        if settings.stratified:
+            strata = (np.array([rng.permutation(n) for _ in range(4)]) + rng.uniform(size=(4, n))) / n
+        else:
+            strata = rng.uniform(size=(4, 1))
         for d, t, a, r in strata.T:
             distance = settings.distance_m[0] + d * (settings.distance_m[1] - settings.distance_m[0])
             tilt = np.radians(settings.tilt_deg[0] + t * (settings.tilt_deg[1] - settings.tilt_deg[0]))
@@ -276,7 +279,8 @@ def plan_view(cell: _Cell, q_now: FloatArray, tcp2base: FloatArray, seeds: list[
     step = float(np.max(np.abs(q - q_now)))
     if max_step_rad is not None and step > max_step_rad:
         return None, f"a joint would turn {step:.2f} rad > {max_step_rad:.2f} rad"
-    if not path_is_clear(kin, q_now, q, cell.camera2flange, cell.face2base, settings.clearance_m, settings.path_samples):
+    if not path_is_clear(kin, q_now, q, cell.camera2flange, cell.face2base, settings.clearance_m,
+                         settings.path_samples):
         return None, f"the path comes within {settings.clearance_m * 1000:.0f} mm of the car"
     if not board_in_image(kin, q, cell, settings.image_margin_px):
         return None, f"the board would not be {settings.image_margin_px:g} px inside the image"
@@ -302,12 +306,16 @@ def collect_sim_views(count: int = 20, seed: int = 0, config: CellConfig | None 
     camera2flange_nominal = pose_from_pos_rpy(cam.xyz_m, np.radians(cam.rpy_deg))
     port = cfg.port
     face2base = port2base_from(port.position_m, port.yaw_deg, port.tilt_deg, port.roll_deg)  # nominal: planning only
-    images, names, flanges, skipped = [], [], [], []
+    images: list[np.ndarray] = []
+    names: list[str] = []
+    flanges: list[np.ndarray] = []
+    skipped: list[str] = []
     with ChargingCell(cfg, seed=seed, limits=limits) as cell:
         robot, kin = cell.robot, cell.kinematics
         to_tcp = invert(camera2flange_nominal) @ robot.tcp2flange  # camera2base @ to_tcp = tcp2base
         intrinsics = cell.intrinsics
-        planner = _Cell(kin, camera2flange_nominal, face2base, board_outline(board2base, board.inner_corners, board.square_m),
+        outline = board_outline(board2base, board.inner_corners, board.square_m)
+        planner = _Cell(kin, camera2flange_nominal, face2base, outline,
                         np.asarray(intrinsics.camera_matrix, float), (intrinsics.width_px, intrinsics.height_px))
         # first a transit to the hub view (square-on, 0.3 m): the only long move
         q_hub, reason = plan_view(planner, robot.state().q_rad.copy(), hub_pose(board2base, size) @ to_tcp,
