@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from executive.errors import ChargehandError, MissionError
+from executive.exitcodes import ExitCode
 from executive.load import load_mission
 from executive.params import describe_params
 from executive.registry import load_backends, load_skills
@@ -67,7 +68,7 @@ class ValidateCommand:
             print(f"{path}: ok: mission '{mission.name}', {states} states, skills: {', '.join(used)}")
         if problems:
             print(f"chargehand: {problems} problem{'s' if problems != 1 else ''} found", file=sys.stderr)
-            return 2
+            return ExitCode.INVALID_INPUT
         return 0
 
 

@@ -17,9 +17,10 @@ from collections.abc import Sequence
 from typing import Any
 
 from executive.errors import ChargehandError, MissionError
+from executive.exitcodes import ExitCode
 from executive.registry import load_commands
 
-EXIT_INVALID = 2
+EXIT_INVALID = ExitCode.INVALID_INPUT
 
 
 class _BrokenCommand:
@@ -101,7 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INVALID
     except KeyboardInterrupt:
         print("chargehand: interrupted", file=sys.stderr)
-        return 3
+        return ExitCode.PREEMPTED
     except BrokenPipeError:  # output piped into e.g. `head`: stop writing, no traceback
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())

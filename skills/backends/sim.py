@@ -19,7 +19,7 @@ from executive.mission import LimitsSpec
 from hardware.safety import release_contact
 from hardware.sim import CellConfig, ChargingCell
 from hardware.sim.tool import MOUNT_JOINTS
-from hardware.transforms import invert, pose_from_pos_quat
+from hardware.transforms import invert, pose_error, pose_from_pos_quat
 from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits
 
 
@@ -61,9 +61,8 @@ class SimBackend:
         true_pose = {"port": truth.port2base, "tag": truth.tag2base}.get(what)
         if true_pose is None:
             return
-        error = invert(true_pose) @ np.asarray(record.matrix)
-        position_mm = float(np.linalg.norm(error[:3, 3])) * 1000
-        angle_deg = float(np.degrees(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1.0, 1.0))))
+        error_m, error_rad = pose_error(np.asarray(record.matrix), true_pose)
+        position_mm, angle_deg = error_m * 1000, float(np.degrees(error_rad))
         self.estimate_errors[what] = (position_mm, angle_deg)
         self._pending.append(tm.Scalars(f"plots/perception/{what}_error", [position_mm, angle_deg],
                                         ("position mm", "rotation deg")))
