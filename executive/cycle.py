@@ -22,10 +22,11 @@ import numpy as np
 
 from executive.telemetry import Scalars
 
-PARTS = ("executive", "skills", "backend", "observers")
-"""The parts a cycle is split into, in the order of :meth:`CycleMeter.parts_us`."""
+PARTS = ("executive", "skills", "backend", "observers", "physics")
+"""The parts a cycle is split into. ``backend`` is the command and state exchange (a simulated
+backend's physics steps, when it reports them as ``last_physics_ns``, are ``physics``)."""
 
-_CYCLE_NAMES = ("total (us)", "executive (us)", "skills (us)", "backend (us)", "observers (us)")
+_CYCLE_NAMES = ("total (us)", "executive (us)", "skills (us)", "backend (us)", "observers (us)", "physics (us)")
 _DEADLINE_NAMES = ("worst overrun (us)", "deadline misses")
 _BIN_RATIO = 1.02
 _MIN_NS = 1_000
@@ -44,6 +45,7 @@ class CycleMeter:
         self._hist = [0] * _BINS
         self._parts = [0] * len(PARTS)
         self.last_parts_ns = [0] * len(PARTS)
+        self._sums = [0] * len(PARTS)
         self.last_total_ns = 0
         self.cycles = 0
         self.misses = 0
@@ -59,7 +61,7 @@ class CycleMeter:
         self._t0 = now_ns
         self._late = late_ns
         parts = self._parts
-        parts[0] = parts[1] = parts[2] = parts[3] = 0
+        parts[0] = parts[1] = parts[2] = parts[3] = parts[4] = 0
 
     def add(self, part: int, ns: int) -> None:
         """Charge ``ns`` to part index ``part`` (see :data:`PARTS`)."""
@@ -70,8 +72,11 @@ class CycleMeter:
         length exceed the control period."""
         total = now_ns - self._t0
         parts = self._parts
-        parts[0] = max(0, total - parts[1] - parts[2] - parts[3])
+        parts[0] = max(0, total - parts[1] - parts[2] - parts[3] - parts[4])
         self.last_parts_ns[:] = parts
+        sums = self._sums
+        for i in range(5):
+            sums[i] += parts[i]
         self.last_total_ns = total
         self.cycles += 1
         self.max_ns = max(self.max_ns, total)
@@ -97,12 +102,15 @@ class CycleMeter:
         ``plots/cycle/deadline`` (worst overrun so far, us; misses so far)."""
         parts = self.last_parts_ns
         return (Scalars("plots/cycle/time_us", (self.last_total_ns / 1e3, parts[0] / 1e3, parts[1] / 1e3,
-                                                parts[2] / 1e3, parts[3] / 1e3), _CYCLE_NAMES),
+                                                parts[2] / 1e3, parts[3] / 1e3, parts[4] / 1e3), _CYCLE_NAMES),
                 Scalars("plots/cycle/deadline", (self.worst_overrun_ns / 1e3, float(self.misses)), _DEADLINE_NAMES))
 
     def summary(self) -> dict[str, float | int]:
-        """Figures for the run's result: p50/p99/max cycle (us), misses, worst overrun (us)."""
-        return {"cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
+        """Figures for the run's result: p50/p99/max cycle (us), misses, worst overrun (us),
+        and the mean of each part (us)."""
+        n = max(1, self.cycles)
+        means = {f"cycle_mean_{name}_us": round(total / n / 1000.0, 1) for name, total in zip(PARTS, self._sums)}
+        return {**means, "cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
                 "cycle_max_us": round(self.max_ns / 1000.0, 1), "deadline_misses": self.misses,
                 "deadline_worst_overrun_us": round(self.worst_overrun_ns / 1000.0, 1),
                 "cycles": self.cycles}

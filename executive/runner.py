@@ -40,7 +40,7 @@ MAX_RATE_HZ = 500.0
 DEFAULT_TIME_BUDGET_S = 3600.0
 """Run time (simulated or wall) after which a run is ended through its recovery path, when the
 mission's root sets no ``timeout_s``."""
-_SKILLS, _BACKEND, _OBSERVERS = 1, 2, 3  # parts of a cycle (executive.cycle.PARTS)
+_SKILLS, _BACKEND, _OBSERVERS, _PHYSICS = 1, 2, 3, 4  # parts of a cycle (executive.cycle.PARTS)
 _now_ns = time.perf_counter_ns
 
 
@@ -232,7 +232,9 @@ class Runner:
                 self.bus.record(record, tick, t)
             for record in self.meter.records():
                 self.bus.record(record, tick, t)
-            self.meter.add(_BACKEND, t1 - t0)
+            physics = getattr(self.backend, "last_physics_ns", 0)
+            self.meter.add(_BACKEND, t1 - t0 - physics)
+            self.meter.add(_PHYSICS, physics)
             self.meter.add(_OBSERVERS, _now_ns() - t1)
 
     def _finish_skill(self, node: SkillNode, done: Done) -> None:

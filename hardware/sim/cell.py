@@ -13,6 +13,7 @@ Example::
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,6 +114,8 @@ class ChargingCell:
             self.capture, self.intrinsics, (cfg.robot.position_gain, cfg.robot.velocity_gain))
         self._steps = 0
         self._closed = False
+        self.physics_ns = 0
+        """Wall time spent in PyBullet's ``stepSimulation`` so far, ns."""
         # settle gravity sag of the mount and the joint motors, then restart the clock at 0
         n_settle = int(round(SETTLE_S * cfg.physics.rate_hz))
         for _ in range(n_settle // 8):
@@ -150,7 +153,9 @@ class ChargingCell:
         return self.scene.port_urdf_path
 
     def _physics_step(self) -> None:
+        t0 = time.perf_counter_ns()
         p.stepSimulation(physicsClientId=self.scene.client)
+        self.physics_ns += time.perf_counter_ns() - t0
 
     def step(self, dt_s: float) -> None:
         """Advance simulated time by one control period ``dt_s`` (a multiple of the physics

@@ -50,6 +50,9 @@ class SimBackend:
         self._pending: list[tm.Record] = []
         self._mount = set(MOUNT_JOINTS)
         self.estimate_errors: dict[str, tuple[float, float]] = {}
+        self.last_physics_ns = 0
+        """Wall time the last ``step`` spent in PyBullet's physics steps, ns (the runner's cycle
+        accounting reports it apart from the controller's work)."""
 
     def observe(self, record: tm.Record) -> None:
         """Compare the skills' pose estimates with the ground truth (errors go to the recording
@@ -67,7 +70,9 @@ class SimBackend:
         self._pending.append(tm.Scalars(f"plots/perception/{what}_error", [position_mm, angle_deg],
                                         ("position mm", "rotation deg")))
     def step(self, dt_s: float) -> None:
+        before = self.cell.physics_ns
         self.cell.step(dt_s)
+        self.last_physics_ns = self.cell.physics_ns - before
 
     def fault(self) -> str | None:
         return self.robot.state().fault
