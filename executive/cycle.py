@@ -110,7 +110,7 @@ class CycleMeter:
         and the mean of each part (us)."""
         n = max(1, self.cycles)
         means = {f"cycle_mean_{name}_us": round(total / n / 1000.0, 1) for name, total in zip(PARTS, self._sums)}
-        return {**means, "cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
+        return {"cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
                 "cycle_max_us": round(self.max_ns / 1000.0, 1), "deadline_misses": self.misses,
-                "deadline_worst_overrun_us": round(self.worst_overrun_ns / 1000.0, 1),
-                "cycles": self.cycles}
+                "deadline_worst_overrun_us": round(self.worst_overrun_ns / 1000.0, 1), "cycles": self.cycles,
+                **means}
