@@ -7,6 +7,7 @@ constant ``tcp2flange`` (the plug tip). All poses are 4x4 matrices in metres.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,9 @@ from hardware.errors import UnreachableError
 from hardware.transforms import FloatArray, invert
 
 N_JOINTS = 6
+UR5_JOINT_LIMITS_RAD = ((-2 * math.pi, 2 * math.pi), (-2 * math.pi, 2 * math.pi), (-math.pi, math.pi),
+                        (-2 * math.pi, 2 * math.pi), (-2 * math.pi, 2 * math.pi), (-2 * math.pi, 2 * math.pi))
+"""(lower, upper) range of each UR5 joint, rad, as in example-robot-data's URDF (a test checks)."""
 JOINT_NAMES = (
     "shoulder_pan_joint",
     "shoulder_lift_joint",
@@ -135,7 +139,7 @@ class Ur5Kinematics:
         model, data, fid = self.model, self.data, self._tcp_id
         err = np.zeros(6)
         it = 0
-        for it in range(1, max_iterations + 1):
+        for _it in range(1, max_iterations + 1):
             pin.framesForwardKinematics(model, data, q)
             current = data.oMf[fid]
             err = pin.log6(current.actInv(target_world)).vector  # in the TCP (local) frame

@@ -13,6 +13,7 @@ Example::
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -113,6 +114,8 @@ class ChargingCell:
             self.capture, self.intrinsics, (cfg.robot.position_gain, cfg.robot.velocity_gain))
         self._steps = 0
         self._closed = False
+        self.physics_ns = 0
+        """Wall time spent in PyBullet's ``stepSimulation`` so far, ns."""
         # settle gravity sag of the mount and the joint motors, then restart the clock at 0
         n_settle = int(round(SETTLE_S * cfg.physics.rate_hz))
         for _ in range(n_settle // 8):
@@ -150,7 +153,9 @@ class ChargingCell:
         return self.scene.port_urdf_path
 
     def _physics_step(self) -> None:
+        t0 = time.perf_counter_ns()
         p.stepSimulation(physicsClientId=self.scene.client)
+        self.physics_ns += time.perf_counter_ns() - t0
 
     def step(self, dt_s: float) -> None:
         """Advance simulated time by one control period ``dt_s`` (a multiple of the physics
@@ -166,8 +171,7 @@ class ChargingCell:
                 f"{self.physics_dt_s:.6f} s (physics.rate_hz={self.config.physics.rate_hz:g}), "
                 f"got {dt_s!r} s = {n:.3f} physics steps"
             )
-        self.robot.control_tick(n_int, self._physics_step)
-        self.detent.update()
+        self.robot.control_tick(n_int, self._physics_step, self.detent.update)
         self._steps += n_int
 
     def run_until_settled(self, timeout_s: float = 30.0, dt_s: float = 0.008) -> MotionStatus:
