@@ -59,6 +59,10 @@ class MotionEngine:
         self.stop_reason: str | None = None
         self.stop_cause: StopCause | None = None
         self.guard_force_n: float | None = None
+        self.check_paths = True
+        """Check a whole path (workspace, joint rates, continuity; up to 60 IK solves) before a
+        move starts. A real-time controller that received an already checked move (the UR
+        emulator) turns it off; an IK failure on the way is still a protective stop."""
         self._seg: _Segment | None = None
         self._lin_per_rad_m = limits.max_tcp_speed_mps / limits.max_tcp_angular_speed_radps
 
@@ -81,7 +85,8 @@ class MotionEngine:
         lim.check_workspace(self.limits, goal[:3, 3])
         self._check_guard(stop_on_force_n)
         path = LinearPath(self.tcp_cmd, goal, self._lin_per_rad_m)
-        self._validate_linear(path, speed_mps)
+        if self.check_paths:
+            self._validate_linear(path, speed_mps)
         self._start(_Segment("linear", self.time_s, Trapezoid(path.length, speed_mps, accel_mps2),
                              path), stop_on_force_n)
 
@@ -94,7 +99,8 @@ class MotionEngine:
         lim.check_workspace(self.limits, self.kin.tcp2base(q1)[:3, 3], "final TCP position")
         path = JointPath(self.q_cmd, q1)
         profile = Trapezoid(path.length, speed_radps, accel_radps2)
-        self._validate_joint_path(path, profile)
+        if self.check_paths:
+            self._validate_joint_path(path, profile)
         self._start(_Segment("joint", self.time_s, profile, path), None)
 
     def _validate_joint_path(self, path: JointPath, profile: Trapezoid) -> None:

@@ -118,8 +118,7 @@ class EmulatedController:
         # A controller plans a move in well under a cycle; the engine's up-front path checks (up
         # to 60 IK solves) would stall this real-time loop for tens of ms. The driver ran them
         # before sending; an IK failure on the way is still a protective stop (engine.advance).
-        self.engine._validate_linear = lambda path, speed_mps: None  # type: ignore[method-assign]
-        self.engine._validate_joint_path = lambda path, profile: None  # type: ignore[method-assign]
+        self.engine.check_paths = False
         self.lock = threading.RLock()
         self.host = "127.0.0.1"  # the controller's own address (its script sockets connect from it)
         self.powered = s.start_state in ("idle", "running")
