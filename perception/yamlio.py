@@ -16,39 +16,36 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
+from perception.boundedio import read_text, short
 from perception.errors import FileFormatError
+from perception.limits import MAX_ABS_VALUE, MAX_YAML_BYTES
+from perception.yamlparse import parse_yaml
 
 
 class YamlDocument:
     """A YAML mapping read from ``path`` with the position of each top-level value.
 
+    The file is read within the limits of :mod:`perception.limits` (size, nodes, nesting,
+    scalar length; see :func:`perception.yamlparse.parse_yaml`), and every number taken from it
+    is finite and at most :data:`~perception.limits.MAX_ABS_VALUE` in magnitude.
+
     Raises:
-        FileFormatError: missing file, YAML syntax error, or a top level that is not a mapping.
+        FileFormatError: missing or not a regular file, too large, not UTF-8, a YAML syntax
+            error or a limit passed (at ``file:line:col``), or a top level that is not a mapping.
     """
 
-    def __init__(self, path: str | Path, kind: str | None = None) -> None:
+    def __init__(self, path: str | Path, kind: str | None = None, max_bytes: int = MAX_YAML_BYTES) -> None:
         self.path = Path(path)
-        if not self.path.is_file():
-            raise FileFormatError(f"{self.path}: file not found")
-        try:
-            text = self.path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as error:
-            raise FileFormatError(f"{self.path}: cannot read as UTF-8 text ({error})") from error
-        try:
-            node = yaml.compose(text, Loader=yaml.SafeLoader)
-            self.data: Any = yaml.safe_load(text)
-        except yaml.YAMLError as error:
-            mark = getattr(error, "problem_mark", None)
-            where = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
-            problem = getattr(error, "problem", None) or str(error)
-            raise FileFormatError(f"{self.path}{where}: invalid YAML: {problem}") from error
+        text = read_text(self.path, max_bytes, f"{kind.replace('_', ' ') if kind else 'YAML'} file")
+        self.data: Any
+        self.data, node = parse_yaml(text, str(self.path))
         if not isinstance(self.data, dict) or not isinstance(node, yaml.MappingNode):
             raise FileFormatError(f"{self.path}: expected a YAML mapping (key: value lines) at the top level")
-        self._root = node
+        self._root: yaml.Node = node
         if kind is not None:
             found = self.data.get("kind")
             if found != kind:
-                raise self.error("kind", f"expected {kind!r}, got {found!r}")
+                raise self.error("kind", f"expected {kind!r}, got {short(found)}")
 
     def where(self, *keys: str | int) -> str:
         """``path:line:col`` of the entry at ``keys`` (mapping keys / sequence indices): the key's
@@ -104,35 +101,44 @@ class YamlDocument:
         return value
 
     def array(self, field: str | tuple[str | int, ...], shape: tuple[int, ...] | None = None,
-              sizes: Iterable[int] | None = None) -> NDArray[np.float64]:
-        """A numeric field as a float64 array of ``shape`` (or a 1-D array with a size in ``sizes``)."""
+              sizes: Iterable[int] | None = None, max_abs: float = MAX_ABS_VALUE) -> NDArray[np.float64]:
+        """A numeric field as a float64 array of ``shape`` (or a 1-D array with a size in
+        ``sizes``), every element finite with ``|x| <= max_abs``."""
         value = self.value(field)
         try:
-            array = np.asarray(value, dtype=np.float64)
+            raw = np.asarray(value)
         except (TypeError, ValueError):
-            raise self.error(field, f"expected numbers, got {value!r}") from None
-        if value is None or array.dtype == object or not np.all(np.isfinite(array)):
-            raise self.error(field, f"expected finite numbers, got {value!r}")
+            raise self.error(field, f"expected numbers, got {short(value)}") from None
+        if value is None or raw.dtype.kind not in "iuf":
+            raise self.error(field, f"expected numbers, got {short(value)}")
+        array = raw.astype(np.float64)
+        if not np.all(np.isfinite(array)):
+            raise self.error(field, f"expected finite numbers, got {short(value)}")
+        if np.any(np.abs(array) > max_abs):
+            raise self.error(field, f"expected numbers of magnitude at most {max_abs:g}, got {short(value)}")
         if shape is not None and array.shape != shape:
             described = " x ".join(str(s) for s in shape)
             raise self.error(field, f"expected {described} numbers (shape {shape}), got shape {array.shape}")
         if sizes is not None:
             allowed = sorted(set(sizes))
             if array.ndim != 1 or array.size not in allowed:
-                raise self.error(field, f"expected a list of {' or '.join(map(str, allowed))} numbers, got {value!r}")
+                raise self.error(field, f"expected a list of {' or '.join(map(str, allowed))} numbers, got {short(value)}")
         return array
 
-    def number(self, field: str, minimum: float | None = None, optional: bool = False) -> float | None:
-        """A scalar field (None when ``optional`` and absent)."""
+    def number(self, field: str, minimum: float | None = None, optional: bool = False,
+               max_abs: float = MAX_ABS_VALUE) -> float | None:
+        """A scalar field (None when ``optional`` and absent), finite, ``|x| <= max_abs``."""
         if field not in self.data or self.data[field] is None:
             if optional:
                 return None
             raise FileFormatError(f"{self.path}: missing field '{field}'")
         value = self.data[field]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-            raise self.error(field, f"expected a number, got {value!r}")
+            raise self.error(field, f"expected a number, got {short(value)}")
+        if abs(value) > max_abs:
+            raise self.error(field, f"expected a number of magnitude at most {max_abs:g}, got {short(value)}")
         if minimum is not None and value < minimum:
-            raise self.error(field, f"expected a number >= {minimum}, got {value!r}")
+            raise self.error(field, f"expected a number >= {minimum}, got {short(value)}")
         return float(value)
 
 

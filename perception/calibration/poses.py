@@ -23,14 +23,15 @@ YAML (``.yaml``/``.yml``), per pose either a 4x4 row-major matrix or the same si
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from perception.boundedio import read_csv, short
 from perception.errors import FileFormatError, InvalidInput
 from perception.geometry import as_transform, matrix_from_rotvec_translation, rotvec_translation_from_matrix
+from perception.limits import MAX_POSES
 from perception.yamlio import YamlDocument, dump_yaml, to_plain
 
 FloatArray = NDArray[np.float64]
@@ -40,13 +41,15 @@ CSV_COLUMNS = ("image", "x_m", "y_m", "z_m", "rx_rad", "ry_rad", "rz_rad")
 def load_robot_poses(path: str | Path) -> dict[str, FloatArray]:
     """Image name -> ``flange2base`` (4x4, metres), in file order.
 
+    At most :data:`~perception.limits.MAX_POSES` poses; the file is read within the limits of
+    :mod:`perception.limits` (bytes, line length, YAML nodes and nesting, |number| <= 1e6).
+
     Raises:
         FileFormatError: unknown suffix, missing columns/fields, bad numbers, duplicate images,
-            an invalid rotation; the message names the file, line and column/field.
+            an invalid rotation, a limit passed; the message names the file, line and
+            column/field.
     """
     file = Path(path)
-    if not file.is_file():
-        raise FileFormatError(f"{file}: robot poses file not found")
     if file.suffix.lower() == ".csv":
         return _load_csv(file)
     if file.suffix.lower() in (".yaml", ".yml"):
@@ -55,37 +58,16 @@ def load_robot_poses(path: str | Path) -> dict[str, FloatArray]:
 
 
 def _load_csv(file: Path) -> dict[str, FloatArray]:
-    lines = [(number, line) for number, line in enumerate(file.read_text(encoding="utf-8").splitlines(), start=1)
-             if line.strip() and not line.lstrip().startswith("#")]
-    if not lines:
-        raise FileFormatError(f"{file}: no header line; expected {','.join(CSV_COLUMNS)}")
-    header_line, header_text = lines[0]
-    header = [name.strip() for name in next(csv.reader([header_text]))]
-    missing = [name for name in CSV_COLUMNS if name not in header]
-    if missing:
-        raise FileFormatError(f"{file}:{header_line}: missing column(s) {', '.join(missing)}; expected header {','.join(CSV_COLUMNS)}")
+    table = read_csv(file, "robot poses file", CSV_COLUMNS, MAX_POSES)
     poses: dict[str, FloatArray] = {}
-    for number, text in lines[1:]:
-        row = [cell.strip() for cell in next(csv.reader([text]))]
-        if len(row) != len(header):
-            raise FileFormatError(f"{file}:{number}: expected {len(header)} values, got {len(row)}")
-        record = dict(zip(header, row))
-        values = []
-        for name in CSV_COLUMNS[1:]:
-            try:
-                values.append(float(record[name]))
-            except ValueError:
-                raise FileFormatError(f"{file}:{number}: column '{name}': expected a number, got {record[name]!r}") from None
-        if not np.all(np.isfinite(values)):
-            raise FileFormatError(f"{file}:{number}: non-finite value in {values}")
-        image = record["image"]
+    for row in table.rows:
+        values = [table.number(row, name) for name in CSV_COLUMNS[1:]]
+        image = row.cells["image"]
         if not image:
-            raise FileFormatError(f"{file}:{number}: column 'image': empty image name")
+            raise FileFormatError(f"{file}:{row.line}: column 'image': empty image name")
         if image in poses:
-            raise FileFormatError(f"{file}:{number}: column 'image': {image!r} appears twice")
+            raise FileFormatError(f"{file}:{row.line}: column 'image': {short(image)} appears twice")
         poses[image] = matrix_from_rotvec_translation(values[3:], values[:3])
-    if not poses:
-        raise FileFormatError(f"{file}: header only, no poses")
     return poses
 
 
@@ -97,6 +79,8 @@ def _load_yaml(file: Path) -> dict[str, FloatArray]:
     entries = doc.data["poses"]
     if not isinstance(entries, list) or not entries:
         raise doc.error("poses", "expected a non-empty list of poses")
+    if len(entries) > MAX_POSES:
+        raise doc.error(("poses", MAX_POSES), f"too many poses: {len(entries)}, at most {MAX_POSES}")
     poses: dict[str, FloatArray] = {}
     for index, entry in enumerate(entries):
         where = ("poses", index)
@@ -104,12 +88,12 @@ def _load_yaml(file: Path) -> dict[str, FloatArray]:
             raise doc.error(where, "expected a mapping with 'image' and 'flange2base' (or 'translation_m' and 'rotvec_rad')")
         unknown = set(entry) - {"image", "flange2base", "translation_m", "rotvec_rad"}
         if unknown:
-            raise doc.error(where + (sorted(unknown)[0],), "unknown field; allowed: image, flange2base, translation_m, rotvec_rad")
+            raise doc.error(where + (sorted(unknown, key=str)[0],), "unknown field; allowed: image, flange2base, translation_m, rotvec_rad")
         image = entry.get("image")
         if not isinstance(image, str) or not image:
-            raise doc.error(where + ("image",), f"expected an image file name, got {image!r}")
+            raise doc.error(where + ("image",), f"expected an image file name, got {short(image)}")
         if image in poses:
-            raise doc.error(where + ("image",), f"{image!r} appears twice")
+            raise doc.error(where + ("image",), f"{short(image)} appears twice")
         if "flange2base" in entry:
             matrix = doc.array(where + ("flange2base",), shape=(4, 4))
             try:

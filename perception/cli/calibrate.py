@@ -26,7 +26,7 @@ from perception.camera import CameraIntrinsics
 from perception.cli.common import EXIT_OK, PerceptionCommand, check_output_path
 from perception.errors import FileFormatError, InvalidInput
 from perception.geometry import pose_error, rotvec_translation_from_matrix
-from perception.images import list_images, load_image
+from perception.images import list_images, load_images
 
 FloatArray = NDArray[np.float64]
 
@@ -127,7 +127,7 @@ class CalibrateCommand(PerceptionCommand):
         if args.images is None:
             raise InvalidInput("--images is required")
         files = list_images(args.images)
-        images = [load_image(file) for file in files]
+        images = load_images(files)
         names = [file.name for file in files]
         if args.target != "hand-eye":
             return CollectedViews(images, None, names)

@@ -14,7 +14,7 @@ from perception.camera import CameraIntrinsics
 from perception.cli.common import EXIT_FAILED, EXIT_INVALID, EXIT_OK, PerceptionCommand
 from perception.errors import InvalidInput, TagNotFound
 from perception.geometry import rotvec_translation_from_matrix
-from perception.images import load_image
+from perception.images import load_image, load_template
 from perception.tag.annotate import annotate_detection
 from perception.tag.aruco import ArucoTagDetector
 from perception.tag.detector import FeatureTagDetector
@@ -74,7 +74,7 @@ class LocateTagCommand(PerceptionCommand):
             if args.template is None:
                 raise InvalidInput(f"--template is required with --detector {detector_name}")
             tilts = (2.0**0.5,) if args.oblique else ()
-            detector = FeatureTagDetector(load_image(args.template), geometry, detector_name, affine_tilts=tilts)
+            detector = FeatureTagDetector(load_template(args.template), geometry, detector_name, affine_tilts=tilts)
         try:
             detection = detector.detect(image, camera, roi_px=roi)
         except TagNotFound as error:

@@ -9,7 +9,6 @@ environment's wrench on the tool in the TCP frame; label 1 = advance, 0 = jammed
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,9 +18,11 @@ from sklearn.base import clone
 from sklearn.metrics import confusion_matrix
 from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold, cross_val_predict
 
+from perception.boundedio import read_csv, short
 from perception.contact.classifier import ContactClassifier
 from perception.contact.features import WRENCH_COLUMNS, as_wrenches
 from perception.errors import FileFormatError, InvalidInput
+from perception.limits import MAX_CONTACT_SAMPLES
 
 FloatArray = NDArray[np.float64]
 CSV_COLUMNS = (*WRENCH_COLUMNS, "label")
@@ -143,43 +144,23 @@ def train_contact_csv(path: str | Path, **options: object) -> TrainingReport:
 def load_contact_csv(path: str | Path) -> tuple[FloatArray, NDArray[np.int64]]:
     """Wrenches (N, 6) and labels (N,) from a CSV file (see the module docstring).
 
+    At most :data:`~perception.limits.MAX_CONTACT_SAMPLES` rows, each component a decimal
+    number with ``|value| <=`` :data:`~perception.limits.MAX_ABS_VALUE` (N or N m), within the
+    byte and line limits of :mod:`perception.limits`.
+
     Raises:
-        FileFormatError: missing file or columns, a bad number or label; names file and line.
+        FileFormatError: missing file or columns, a bad number or label, a limit passed; names
+            the file, the line and the column.
     """
-    file = Path(path)
-    if not file.is_file():
-        raise FileFormatError(f"{file}: contact data file not found")
-    rows = [(number, line) for number, line in enumerate(file.read_text(encoding="utf-8").splitlines(), start=1)
-            if line.strip() and not line.lstrip().startswith("#")]
-    if not rows:
-        raise FileFormatError(f"{file}: empty; expected the header {','.join(CSV_COLUMNS)}")
-    header_line, header_text = rows[0]
-    header = [name.strip() for name in next(csv.reader([header_text]))]
-    missing = [name for name in CSV_COLUMNS if name not in header]
-    if missing:
-        raise FileFormatError(f"{file}:{header_line}: missing column(s) {', '.join(missing)}; expected header {','.join(CSV_COLUMNS)}")
-    index = [header.index(name) for name in CSV_COLUMNS]
+    table = read_csv(path, "contact data file", CSV_COLUMNS, MAX_CONTACT_SAMPLES)
     wrenches, labels = [], []
-    for number, text in rows[1:]:
-        cells = [cell.strip() for cell in next(csv.reader([text]))]
-        if len(cells) != len(header):
-            raise FileFormatError(f"{file}:{number}: expected {len(header)} values, got {len(cells)}")
-        values = []
-        for name, column in zip(WRENCH_COLUMNS, index[:6]):
-            try:
-                value = float(cells[column])
-            except ValueError:
-                raise FileFormatError(f"{file}:{number}: column '{name}': expected a number, got {cells[column]!r}") from None
-            if not np.isfinite(value):
-                raise FileFormatError(f"{file}:{number}: column '{name}': non-finite value {cells[column]!r}")
-            values.append(value)
-        label_text = cells[index[6]]
-        if label_text not in ("0", "1"):
-            raise FileFormatError(f"{file}:{number}: column 'label': expected 0 (jammed) or 1 (advance), got {label_text!r}")
-        wrenches.append(values)
-        labels.append(int(label_text))
-    if not wrenches:
-        raise FileFormatError(f"{file}: header only, no samples")
+    for row in table.rows:
+        wrenches.append([table.number(row, name) for name in WRENCH_COLUMNS])
+        label = row.cells["label"]
+        if label not in ("0", "1"):
+            raise FileFormatError(f"{table.path}:{row.line}: column 'label': expected 0 (jammed) or 1 (advance), "
+                                  f"got {short(label)}")
+        labels.append(int(label))
     return np.array(wrenches, dtype=np.float64), np.array(labels, dtype=np.int64)
 
 

@@ -40,8 +40,8 @@ def contact_model(path: str) -> ContactClassifier:
     try:
         return load_contact_model(path)
     except PerceptionError as exc:
-        raise ValueError(f"expected a contact model (.skops from chargehand train-contact), found '{path}': "
-                         f"{exc}") from None
+        raise ValueError(f"expected a contact model that can work (.skops from chargehand train-contact), "
+                         f"refused {exc}") from None
 
 
 def _model_ok(path: str | None) -> str | None:

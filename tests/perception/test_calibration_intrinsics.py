@@ -92,7 +92,7 @@ def test_intrinsics_file_errors_name_file_field_and_line(tmp_path: Path, text: s
 
 
 def test_missing_intrinsics_file(tmp_path: Path) -> None:
-    with pytest.raises(FileFormatError, match=r"nothere\.yaml: file not found"):
+    with pytest.raises(FileFormatError, match=r"nothere\.yaml: camera intrinsics file not found"):
         load_intrinsics(tmp_path / "nothere.yaml")
 
 
