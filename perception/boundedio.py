@@ -131,6 +131,8 @@ class CsvTable:
         if len(text) > 64:
             raise FileFormatError(f"{self.path}:{row.line}: column '{column}': expected a number of at most 64 "
                                   f"characters, got {len(text)} characters ({short(text)})")
+        if text.lower().lstrip("+-") in ("nan", "inf", "infinity"):
+            raise FileFormatError(f"{self.path}:{row.line}: column '{column}': expected a finite number, got {short(text)}")
         if not _NUMBER.fullmatch(text):
             raise FileFormatError(f"{self.path}:{row.line}: column '{column}': expected a number, got {short(text)}")
         value = float(text)

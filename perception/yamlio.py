@@ -8,7 +8,8 @@ PyYAML node marks so that a bad value is reported where it is written::
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import math
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -104,18 +105,21 @@ class YamlDocument:
               sizes: Iterable[int] | None = None, max_abs: float = MAX_ABS_VALUE) -> NDArray[np.float64]:
         """A numeric field as a float64 array of ``shape`` (or a 1-D array with a size in
         ``sizes``), every element finite with ``|x| <= max_abs``."""
+        keys = field if isinstance(field, tuple) else (field,)
         value = self.value(field)
+        if value is None:
+            raise self.error(field, "expected numbers, got nothing")
+        for index, leaf in _leaves(value, ()):
+            if isinstance(leaf, bool) or not isinstance(leaf, (int, float)):
+                raise self.error(keys + index, f"expected a number, got {short(leaf)}")
+            if not math.isfinite(leaf):
+                raise self.error(keys + index, f"expected a finite number, got {leaf!r}")
+            if abs(leaf) > max_abs:
+                raise self.error(keys + index, f"expected a number of magnitude at most {max_abs:g}, got {leaf!r}")
         try:
-            raw = np.asarray(value)
-        except (TypeError, ValueError):
-            raise self.error(field, f"expected numbers, got {short(value)}") from None
-        if value is None or raw.dtype.kind not in "iuf":
-            raise self.error(field, f"expected numbers, got {short(value)}")
-        array = raw.astype(np.float64)
-        if not np.all(np.isfinite(array)):
-            raise self.error(field, f"expected finite numbers, got {short(value)}")
-        if np.any(np.abs(array) > max_abs):
-            raise self.error(field, f"expected numbers of magnitude at most {max_abs:g}, got {short(value)}")
+            array = np.asarray(value, dtype=np.float64)
+        except ValueError:
+            raise self.error(field, f"expected rows of equal length, got {short(value)}") from None
         if shape is not None and array.shape != shape:
             described = " x ".join(str(s) for s in shape)
             raise self.error(field, f"expected {described} numbers (shape {shape}), got shape {array.shape}")
@@ -140,6 +144,15 @@ class YamlDocument:
         if minimum is not None and value < minimum:
             raise self.error(field, f"expected a number >= {minimum}, got {short(value)}")
         return float(value)
+
+
+def _leaves(value: Any, index: tuple[int, ...]) -> Iterator[tuple[tuple[int, ...], Any]]:
+    """(index path, item) of every non-list item of nested lists (depth bounded by the parser)."""
+    if isinstance(value, list):
+        for position, item in enumerate(value):
+            yield from _leaves(item, (*index, position))
+    else:
+        yield index, value
 
 
 def dump_yaml(path: str | Path, data: dict[str, Any], header: str = "") -> None:

@@ -37,8 +37,10 @@ from numpy.typing import NDArray
 from perception.calibration.chessboard import Chessboard
 from perception.calibration.handeye import HandEyeResult
 from perception.camera import CameraIntrinsics
+from perception.boundedio import short
 from perception.errors import InvalidInput
 from perception.geometry import as_transform, matrix_from_rotvec_translation, rotvec_translation_from_matrix
+from perception.limits import MAX_IMAGE_SIDE_PX
 from perception.yamlio import YamlDocument, dump_yaml, to_plain
 
 FloatArray = NDArray[np.float64]
@@ -71,8 +73,9 @@ def load_intrinsics(path: str | Path) -> CameraIntrinsics:
     doc = YamlDocument(path, kind="camera_intrinsics")
     doc.check_keys(["image_size_px", "camera_matrix_px", "dist_coeffs"], ["rms_px", "board", "views_used"])
     size = doc.array("image_size_px", shape=(2,))
-    if np.any(size <= 0) or np.any(size != np.round(size)):
-        raise doc.error("image_size_px", f"expected two positive integers [width, height], got {doc.data['image_size_px']!r}")
+    if np.any(size <= 0) or np.any(size != np.round(size)) or np.any(size > MAX_IMAGE_SIDE_PX):
+        raise doc.error("image_size_px", f"expected two integers [width, height] in 1..{MAX_IMAGE_SIDE_PX}, "
+                                         f"got {short(doc.data['image_size_px'])}")
     matrix = doc.array("camera_matrix_px", shape=(3, 3))
     dist = doc.array("dist_coeffs", sizes=(4, 5, 8, 12, 14))
     rms = doc.number("rms_px", minimum=0.0, optional=True)

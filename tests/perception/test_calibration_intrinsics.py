@@ -78,7 +78,7 @@ dist_coeffs: [0.0, 0.0, 0.0, 0.0, 0.0]
         (GOOD.replace("dist_coeffs: [0.0, 0.0, 0.0, 0.0, 0.0]", "dist_coeffs: [0.0, 0.0, 0.0]"), r"field 'dist_coeffs': expected a list of 4 or 5"),
         (GOOD + "focal: 3\n", r"field 'focal': unknown field; allowed fields are"),
         (GOOD.replace("kind: camera_intrinsics", "kind: hand_eye"), r"field 'kind': expected 'camera_intrinsics'"),
-        (GOOD.replace("600.0, 0.0, 319.5", "abc, 0.0, 319.5"), r"field 'camera_matrix_px': expected"),
+        (GOOD.replace("600.0, 0.0, 319.5", "abc, 0.0, 319.5"), r"K\.yaml:4:4: field 'camera_matrix_px\[0\]\[0\]': expected a number, got 'abc'"),
         (GOOD.replace("[0.0, 600.0, 239.5]", "[0.0, -600.0, 239.5]"), r"field 'camera_matrix_px':.*fx, fy > 0"),
         ("kind: camera_intrinsics\n  bad: [\n", r"K\.yaml:\d+:\d+: invalid YAML"),
         (GOOD.replace("dist_coeffs: [0.0, 0.0, 0.0, 0.0, 0.0]\n", ""), r"missing field 'dist_coeffs'"),
