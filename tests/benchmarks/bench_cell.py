@@ -5,12 +5,14 @@ Real-time factor = simulated seconds / wall seconds at 125 Hz control (8 physics
 sequence (contact, friction) and the aligned insertion into the socket. Camera cost = wall
 time of one 640x480 TinyRenderer frame with noise. Targets: RTF >= 5, frame <= 80 ms.
 
-Run: ``python tests/benchmarks/bench_cell.py`` (or ``make bench``).
+Run: ``python tests/benchmarks/bench_cell.py [--quick]`` (or ``make bench``); ``--quick`` (the
+test suite's mode) renders 2 frames instead of 10 and skips the extra free-motion legs.
 """
 
 from __future__ import annotations
 
 import statistics
+import sys
 import time
 
 import numpy as np
@@ -40,8 +42,9 @@ def _phase(cell: ChargingCell, moves: list[tuple[np.ndarray, float, float | None
     return sim / wall
 
 
-def measure() -> dict[str, float]:
-    """Build a cell and measure every figure; returns them by name."""
+def measure(quick: bool = False) -> dict[str, float]:
+    """Build a cell and measure every figure (``quick``: fewer frames and free-motion legs);
+    returns them by name."""
     t0 = time.perf_counter()
     cell = ChargingCell(seed=1)
     build_s = time.perf_counter() - t0
@@ -52,9 +55,9 @@ def measure() -> dict[str, float]:
         pose[:3, 3] += (dx, dy, dz)
         return pose
 
-    free = _phase(cell, [(shifted("survey"), 0.15, None), (shifted("survey", 0.1, 0.05), 0.1, None),
-                         (shifted("survey", -0.05, 0.0, 0.05), 0.1, None),
-                         (shifted("approach"), 0.1, None)])
+    legs = [(shifted("survey"), 0.15, None), (shifted("survey", 0.1, 0.05), 0.1, None),
+            (shifted("survey", -0.05, 0.0, 0.05), 0.1, None), (shifted("approach"), 0.1, None)]
+    free = _phase(cell, [legs[0], legs[3]] if quick else legs)
     cell.robot.zero_ft()
     cover = _phase(cell, [(wp["touch"], 0.02, 5.0), (wp["slide_end"], 0.02, None),
                           (wp["retract"], 0.05, None)])
@@ -73,7 +76,7 @@ def measure() -> dict[str, float]:
     _drive(cell, wp["survey"], 0.15)
     cell.capture()
     frames = []
-    for _ in range(10):
+    for _ in range(2 if quick else 10):
         t = time.perf_counter()
         cell.capture()
         frames.append(time.perf_counter() - t)
@@ -83,9 +86,10 @@ def measure() -> dict[str, float]:
             "frame_ms": 1000 * statistics.median(frames)}
 
 
-def main() -> list[tuple[str, str, str]]:
-    """Run the benchmark, print a table, return rows (name, value, target)."""
-    m = measure()
+def main(quick: bool = False) -> list[tuple[str, str, str]]:
+    """Run the benchmark (``quick``: see the module docstring), print a table, return rows
+    (name, value, target)."""
+    m = measure(quick)
     frame_ratio = m["frame_ms"] / 1000 / DT
     rows = [
         ("RTF free motion (sim s / wall s, 125 Hz, 1 kHz physics)", f"{m['rtf_free']:.1f}", ">= 5"),
@@ -105,4 +109,4 @@ def main() -> list[tuple[str, str, str]]:
 
 
 if __name__ == "__main__":
-    main()
+    main(quick="--quick" in sys.argv[1:])

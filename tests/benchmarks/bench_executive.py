@@ -8,13 +8,15 @@ ratio <= 1, p99 <= 1 ms, transition latency (skill done -> next skill started) <
 A transition that ends three nested sequences at once (three ``done.state`` events) costs
 ~0.5 ms; single transitions ~0.15 ms; p99 shows the machine's scheduling noise.
 
-Run: ``python tests/benchmarks/bench_executive.py`` (or ``make bench``).
+Run: ``python tests/benchmarks/bench_executive.py [--quick]`` (or ``make bench``); ``--quick``
+(the test suite's mode): one warm-up and one measured run of each instead of 2 and 5.
 """
 
 from __future__ import annotations
 
 import gc
 import statistics
+import sys
 import time
 from typing import Any
 
@@ -151,13 +153,15 @@ def _p(samples: list[int], q: float) -> float:
     return s[min(len(s) - 1, int(q * len(s)))] / 1000.0
 
 
-def main() -> list[tuple[str, str, str]]:
-    """Run the benchmark, print a table, return rows (name, value, target)."""
-    for _ in range(2):  # warm up both
+def main(quick: bool = False) -> list[tuple[str, str, str]]:
+    """Run the benchmark (``quick``: 1 warm-up and 1 measured run), print a table, return rows
+    (name, value, target)."""
+    repeats = 1 if quick else REPEATS
+    for _ in range(1 if quick else 2):  # warm up both
         chargehand_ticks()
         py_trees_ticks()
     ours, theirs, latencies = [], [], []
-    for _ in range(REPEATS):  # interleaved, so both see the same machine load
+    for _ in range(repeats):  # interleaved, so both see the same machine load
         samples, states = chargehand_ticks()
         ours += samples
         latencies += LATENCIES_NS
@@ -170,7 +174,7 @@ def main() -> list[tuple[str, str, str]]:
         ("executive tick p99", f"{_p(ours, 0.99):.1f} us", "<= 1000 us"),
         ("transition latency median / p90 / p99 (done -> next start)",
          f"{_p(latencies, 0.5):.0f} / {_p(latencies, 0.9):.0f} / {_p(latencies, 0.99):.0f} us", "<= 500 us"),
-        ("mission size", f"{states} states, {len(ours)} ticks in {REPEATS} runs; py_trees {nodes} nodes", ""),
+        ("mission size", f"{states} states, {len(ours)} ticks in {repeats} runs; py_trees {nodes} nodes", ""),
     ]
     print(f"{'executive benchmark':60s} {'value':40s} target")
     for name, value, target in rows:
@@ -179,4 +183,4 @@ def main() -> list[tuple[str, str, str]]:
 
 
 if __name__ == "__main__":
-    main()
+    main(quick="--quick" in sys.argv[1:])

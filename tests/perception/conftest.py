@@ -1,7 +1,9 @@
 """Shared fixtures for the perception tests.
 
-Real photographs live outside the repository, in ``../shared/data/real-images`` relative to the
-project root (see that folder's README); tests that need them skip when it is absent.
+Real photographs: OpenCV's chessboard and box samples are in the repository
+(``tests/data/real-images``, Apache-2.0, see its README). The graffiti set has no clear licence
+and stays outside, in ``../shared/data/real-images/graf`` beside the checkout; tests that need
+it skip, saying so, when it is absent.
 """
 
 from __future__ import annotations
@@ -13,30 +15,31 @@ import pytest
 
 from perception.tag.synthetic import make_tag_template
 
-REAL_IMAGES = (Path(__file__).resolve().parents[2] / "../shared/data/real-images").resolve()
-
-
-def real_image_dir(name: str) -> Path:
-    """``REAL_IMAGES / name``, skipping the test when it is missing."""
-    folder = REAL_IMAGES / name
-    if not folder.is_dir():
-        pytest.skip(f"real test images not available: {folder} is missing (see ../shared/data/real-images/README.md)")
-    return folder
+REPO = Path(__file__).resolve().parents[2]
+#: OpenCV's samples, in the repository
+REAL_IMAGES = REPO / "tests" / "data" / "real-images"
+#: the graffiti set, outside the repository (unclear licence)
+SHARED_IMAGES = (REPO / "../shared/data/real-images").resolve()
 
 
 @pytest.fixture(scope="session")
 def graf_dir() -> Path:
-    return real_image_dir("graf")
+    """``../shared/data/real-images/graf``; the test skips when it is absent."""
+    folder = SHARED_IMAGES / "graf"
+    if not folder.is_dir():
+        pytest.skip(f"the graffiti photos are not in the repository (unclear licence) and {folder} is absent: "
+                    "put the set there to run this test (see tests/data/real-images/README.md)")
+    return folder
 
 
 @pytest.fixture(scope="session")
 def chessboard_dir() -> Path:
-    return real_image_dir("chessboard")
+    return REAL_IMAGES / "chessboard"
 
 
 @pytest.fixture(scope="session")
 def box_dir() -> Path:
-    return real_image_dir("box")
+    return REAL_IMAGES / "box"
 
 
 @pytest.fixture(scope="session")
