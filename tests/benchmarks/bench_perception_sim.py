@@ -17,11 +17,19 @@
 - The contact gate: the shipped model's regeneration (400 samples, seed 0, C = 10) and the
   shipped model on 400 fresh samples (seed 1) it never saw.
 
-Run: ``.venv/bin/python tests/benchmarks/bench_perception_sim.py`` (about 5 minutes).
+Run: ``.venv/bin/python tests/benchmarks/bench_perception_sim.py [--quick]`` (about 5 minutes).
+``--quick`` (the test suite's mode): 2 close views of 1 cell, 2 survey cells, hand-eye from 5
+views of 1 seed, the contact gate trained on 30 samples and tried on 10 (4 insertion episodes);
+every section runs.
+
+Joint moves between views go at up to 1 rad/s, slower where the TCP would pass the cell's
+``max_tcp_speed_mps`` (the hardware layer refuses such a move and says which speed fits).
 """
 
 from __future__ import annotations
 
+import re
+import sys
 import time
 from pathlib import Path
 
@@ -29,7 +37,7 @@ import cv2
 import numpy as np
 import yaml
 
-from hardware.errors import HardwareError
+from hardware.errors import HardwareError, LimitViolation
 from hardware.interface import MotionStatus, SafetyLimits
 from hardware.sim import CellConfig, ChargingCell, tag_image
 from hardware.sim.camera import intrinsics_from_settings
@@ -79,11 +87,23 @@ def _config(kind: str = "texture") -> CellConfig:
 
 def _move(cells: list[ChargingCell], q: np.ndarray) -> bool:
     for cell in cells:
-        cell.robot.move_joints(q, 1.0, 2.0)
+        move_joints_within_limits(cell, q)
         if cell.run_until_settled(timeout_s=20.0) is not MotionStatus.DONE:
             return False
         cell.run(0.2)
     return True
+
+
+def move_joints_within_limits(cell: ChargingCell, q: np.ndarray, speed_radps: float = 1.0) -> None:
+    """Start a joint move at ``speed_radps``, or at the speed the hardware layer says keeps the
+    TCP under ``max_tcp_speed_mps`` when that is lower (its LimitViolation names it)."""
+    try:
+        cell.robot.move_joints(q, speed_radps, 2.0)
+    except LimitViolation as error:
+        safe = re.search(r"speed_radps <= ([0-9.]+) rad/s", str(error))
+        if safe is None:
+            raise
+        cell.robot.move_joints(q, 0.95 * float(safe.group(1)), 2.0)
 
 
 def close_views(seeds: range, per_seed: int) -> Views:
@@ -181,11 +201,11 @@ def latency(views: Views, detector: FeatureTagDetector, camera: CameraIntrinsics
     return [("sim latency default / OpenCV ArUco", f"{default / base:.1f} ({default:.1f} ms vs {base:.1f} ms)", "<= 20 ms")]
 
 
-def hand_eye(seeds: range) -> Rows:
-    print("\n-- hand-eye --sim, 20 views: error against the true mount (rotation deg / translation mm)")
+def hand_eye(seeds: range, count: int = 20) -> Rows:
+    print(f"\n-- hand-eye --sim, {count} views: error against the true mount (rotation deg / translation mm)")
     errors: dict[tuple[str, bool], list[tuple[float, float]]] = {}
     for seed in seeds:
-        views = collect_sim_views(20, seed)
+        views = collect_sim_views(count, seed)
         camera = CameraIntrinsics(views.camera_matrix_px, views.dist_coeffs, views.image_size_px)
         board = Chessboard(views.board_inner_corners, views.board_square_mm)
         for estimate in (False, True):
@@ -205,39 +225,40 @@ def hand_eye(seeds: range) -> Rows:
     return rows
 
 
-def contact() -> Rows:
+def contact(samples: int = 400, fresh_samples: int = 400) -> Rows:
     print("\n-- contact gate on simulated insertions")
-    data = collect_contact_data(400, 0)
+    data = collect_contact_data(samples, 0)
     report = train_contact_classifier(data.wrenches, data.labels, 1.0, 10.0)
-    print("  regeneration of skills/data/contact_svm.skops (400 samples, seed 0, sigma 1, C 10):")
+    print(f"  regeneration of skills/data/contact_svm.skops ({samples} samples, seed 0, sigma 1, C 10):")
     print("    " + report.summary().replace("\n", "\n    "))
-    fresh = collect_contact_data(400, 1)
+    fresh = collect_contact_data(fresh_samples, 1)
     shipped = load_contact_model(REPO / "skills" / "data" / "contact_svm.skops")
     predicted = shipped.predict(fresh.wrenches)
     accuracy = float(np.mean(predicted == fresh.labels))
     confusion = [[int(np.sum((fresh.labels == t) & (predicted == p))) for p in (0, 1)] for t in (0, 1)]
-    print(f"  shipped model on 400 fresh samples (seed 1, {fresh.episodes} episodes): accuracy {accuracy:.3f}, confusion {confusion}")
-    return [("contact CV accuracy (sim, 400, C 10)", f"{report.cv_accuracy:.3f} {report.confusion.tolist()}", ">= 0.95"),
+    print(f"  shipped model on {fresh_samples} fresh samples (seed 1, {fresh.episodes} episodes): accuracy {accuracy:.3f}, confusion {confusion}")
+    return [(f"contact CV accuracy (sim, {samples}, C 10)", f"{report.cv_accuracy:.3f} {report.confusion.tolist()}", ">= 0.95"),
             ("shipped gate on fresh sim episodes", f"{accuracy:.3f} {confusion}", "info (held out)")]
 
 
-def main() -> Rows:
+def main(quick: bool = False) -> Rows:
+    """Run every section (``quick``: see the module docstring), print details, return rows."""
     k = intrinsics_from_settings(_config().camera)
     camera = CameraIntrinsics(np.asarray(k.camera_matrix, float), np.asarray(k.dist_coeffs, float), (k.width_px, k.height_px))
     detector = FeatureTagDetector(cv2.cvtColor(np.asarray(tag_image(_config())), cv2.COLOR_RGB2GRAY), TagGeometry(34.0, 24.0))
     print("-- tag localisation on the simulated cell (default detector, no prior; errors median / p95 / max)")
     start = time.perf_counter()
-    close = close_views(range(5), 20)
-    survey = survey_views(range(40))
+    close = close_views(range(1), 2) if quick else close_views(range(5), 20)
+    survey = survey_views(range(2) if quick else range(40))
     print(f"  ({time.perf_counter() - start:.0f} s to drive and render the views)")
     rows = tag_accuracy("close (0.18-0.22 m, <= 25 deg)", close, detector, camera, True)
     rows += tag_accuracy("survey pose (mission's first look)", survey, detector, camera, False)
     rows += latency(close, detector, camera)
-    rows += hand_eye(range(5))
-    rows += contact()
+    rows += hand_eye(range(1), 5) if quick else hand_eye(range(5))
+    rows += contact(30, 10) if quick else contact(400, 400)
     return rows
 
 
 if __name__ == "__main__":
-    for row in main():
+    for row in main(quick="--quick" in sys.argv[1:]):
         print(" | ".join(row))
