@@ -12,11 +12,11 @@ differently where a function takes it as an argument.
 from __future__ import annotations
 
 # -- YAML: intrinsics, hand-eye and pose files ---------------------------------------------------
-#: bytes of one YAML file (a 1000-pose file is ~150 kB)
+#: bytes of one YAML file (a 500-pose file is ~70 kB)
 MAX_YAML_BYTES = 1 << 20
-#: nodes of one document, counting each alias as the whole subtree it repeats (a 1000-pose
-#: file has 25 000; 50 000 nodes take ~0.3 s to read on a loaded 2-core machine)
-MAX_YAML_NODES = 50_000
+#: nodes of one document, counting each alias as the whole subtree it repeats (a 500-pose file
+#: has 12 500; 20 000 nodes take ~0.2 s of CPU to read)
+MAX_YAML_NODES = 20_000
 #: nesting of sequences and mappings (the deepest perception file nests 5)
 MAX_YAML_DEPTH = 32
 #: characters of one scalar (a key, a number, a file name)
@@ -31,8 +31,9 @@ MAX_CSV_BYTES = 16 << 20
 MAX_CSV_LINE_CHARS = 4096
 #: data rows of a contact training CSV (the same cap as ``train-contact --sim``)
 MAX_CONTACT_SAMPLES = 20_000
-#: poses in one robot-poses file (CSV or YAML), and images in one calibration folder
-MAX_POSES = 1000
+#: poses in one robot-poses file (CSV or YAML), and images in one calibration folder (a
+#: calibration uses 10-50)
+MAX_POSES = 500
 
 # -- numbers in every file ----------------------------------------------------------------------
 #: largest magnitude of a number in a calibration, pose or training file (px, m, rad, N, N m):

@@ -43,22 +43,26 @@ _FLOAT = re.compile(r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
 _INF = re.compile(r"[-+]?\.(?:inf|Inf|INF)")
 _NAN = re.compile(r"\.(?:nan|NaN|NAN)")
 _STR_TAG = "tag:yaml.org,2002:str"
+_NUMBER_START = frozenset("0123456789+-.")
 
 
 def resolve_plain(text: str) -> Any:
     """The value of an untagged plain scalar by the YAML 1.2 core schema (ValueError: an
     integer of more than MAX_INT_DIGITS digits)."""
-    if text in _NULL:
-        return None
-    if text in _BOOL:
-        return _BOOL[text]
-    if _INT.fullmatch(text) or _INT_OCT.fullmatch(text) or _INT_HEX.fullmatch(text):
-        digits = len(text.lstrip("+-"))
-        if digits > MAX_INT_DIGITS + (2 if text[:2] in ("0o", "0x") else 0):
-            raise ValueError(f"integer of {digits} digits, at most {MAX_INT_DIGITS}")
-        return int(text, 0) if text[:2] in ("0o", "0x") else int(text)
+    if not text or text[0] not in _NUMBER_START:
+        if text in _NULL:
+            return None
+        return _BOOL.get(text, text)
+    if _INT.fullmatch(text):
+        if len(text.lstrip("+-")) > MAX_INT_DIGITS:
+            raise ValueError(f"integer of {len(text.lstrip('+-'))} digits, at most {MAX_INT_DIGITS}")
+        return int(text)
     if _FLOAT.fullmatch(text):
         return float(text)
+    if _INT_OCT.fullmatch(text) or _INT_HEX.fullmatch(text):
+        if len(text) - 2 > MAX_INT_DIGITS:
+            raise ValueError(f"integer of {len(text) - 2} digits, at most {MAX_INT_DIGITS}")
+        return int(text, 0)
     if _INF.fullmatch(text):
         return float("-inf") if text.startswith("-") else float("inf")
     if _NAN.fullmatch(text):

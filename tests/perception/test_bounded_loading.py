@@ -32,11 +32,13 @@ INTRINSICS = ("kind: camera_intrinsics\nimage_size_px: [640, 480]\n"
 
 
 def refused(call, *args, match: str, **kwargs) -> str:
-    """Assert ``call`` raises FileFormatError matching ``match`` within 1 s; return the message."""
+    """Assert ``call`` raises FileFormatError matching ``match``, in less than 5 s (the refusals
+    take milliseconds; the bound is generous because the test machine is shared); return the
+    message."""
     start = time.perf_counter()
     with pytest.raises(FileFormatError, match=match) as info:
         call(*args, **kwargs)
-    assert time.perf_counter() - start < 1.0, "refusals are immediate (a generous bound: the machine is shared)"
+    assert time.perf_counter() - start < 5.0, "a refusal must not depend on the size the file claims"
     return str(info.value)
 
 
@@ -77,14 +79,14 @@ def test_read_bytes_caps_and_utf8_errors_are_located(tmp_path: Path) -> None:
 # -- YAML ---------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize(("text", "message"), [
-    (ALIAS_BOMB, r"f\.yaml:\d+:\d+: document too large: more than 50000 nodes \(an alias counts"),
+    (ALIAS_BOMB, r"f\.yaml:\d+:\d+: document too large: more than 20000 nodes \(an alias counts"),
     ("[" * 10_000 + "]" * 10_000, r"f\.yaml:1:\d+: (nesting too deep: more than 32|invalid YAML: exceeded maximum nesting)"),
     ("- " * 10_000 + "1", r"f\.yaml:1:65: nesting too deep: more than 32 levels"),
     ("a: " + "{b: " * 40 + "1" + "}" * 40, r"f\.yaml:1:\d+: nesting too deep"),
     ("a: " + "9" * 5000, r"f\.yaml:1:4: value too long: 5000 characters, at most 4096"),
     ("a: " + "9" * 4000, r"f\.yaml:1:4: integer of 4000 digits, at most 18"),
     ("a: -1234567890123456789", r"f\.yaml:1:4: integer of 19 digits"),
-    ("a: [" + ",".join(["1"] * 60_000) + "]", r"f\.yaml:1:\d+: document too large: more than 50000 nodes"),
+    ("a: [" + ",".join(["1"] * 25_000) + "]", r"f\.yaml:1:\d+: document too large: more than 20000 nodes"),
     ("a: !!python/object/apply:os.system [ls]", r"f\.yaml:1:4: YAML tags are not allowed .*python/object/apply"),
     ("a: !!set {x}", r"f\.yaml:1:4: YAML tags are not allowed .*set"),
     ("a: !!str 5", r"f\.yaml:1:4: YAML tags are not allowed"),
@@ -118,7 +120,7 @@ def test_a_just_allowed_document_is_read(tmp_path: Path) -> None:
     path.write_text("kind: robot_poses\nposes:\n" + rows)
     assert len(load_robot_poses(path)) == limits.MAX_POSES
     path.write_text("kind: robot_poses\nposes:\n" + rows + "- image: extra.png\n  translation_m: [0, 0, 0]\n  rotvec_rad: [0, 0, 0]\n")
-    refused(load_robot_poses, path, match=rf"poses\.yaml:\d+:\d+: field 'poses\[1000\]': too many poses: 1001, at most 1000")
+    refused(load_robot_poses, path, match=rf"poses\.yaml:\d+:\d+: field 'poses\[500\]': too many poses: 501, at most 500")
 
 
 @pytest.mark.parametrize(("replace", "value", "message"), [

@@ -203,7 +203,7 @@ def hostile_yaml(draw: st.DrawFn) -> tuple[str, bytes, str]:
         value = draw(st.sampled_from(["[ls]", "{x: 1}", "'1'", "1"]))
         return kind, (base + f"x: {tag} {value}\n").encode(), where + "YAML tags are not allowed"
     if attack == "nodes":
-        count = draw(st.integers(50_001, 70_000))
+        count = draw(st.integers(20_001, 40_000))
         return kind, (base + "x: [" + ",".join(["0"] * count) + "]\n").encode(), where + "document too large"
     if attack == "number":
         number = draw(st.sampled_from(["1e308", "-1.0e+309", ".nan", ".inf", "-.inf", "1e7", "-123456789012345678"]))
@@ -291,8 +291,8 @@ def hostile_image(draw: st.DrawFn) -> tuple[str, str, bytes, str]:
     suffix = draw(st.sampled_from(sorted(CLAIMS)))
     if draw(st.booleans()):
         make, largest = CLAIMS[suffix]
-        width = draw(st.integers(1, largest))
-        height = draw(st.integers(max(1, 50_000_001 // width + 1) if width <= 100_000 else 1, largest))
+        width = draw(st.integers(50_000_001 // largest + 1, largest))  # then some height passes a limit
+        height = draw(st.integers(50_000_001 // width + 1 if width <= 100_000 else 1, largest))
         return kind, suffix, make(width, height), rf": image too large: the \w+ header claims {width} x {height} px"
     return kind, suffix, MAGIC[suffix] + draw(st.binary(max_size=200)), ": (not a readable|image too large)"
 
