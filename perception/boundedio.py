@@ -67,7 +67,8 @@ def read_bytes(path: str | Path, max_bytes: int, what: str) -> bytes:
             kind = next((name for test, name in _KINDS if test(info.st_mode)), "not a regular file")
             raise FileFormatError(f"{file}: expected a regular file ({what}), found {kind}")
         if info.st_size > max_bytes:
-            raise FileFormatError(f"{file}: {what} too large: {size_text(info.st_size)}, at most {size_text(max_bytes)}")
+            raise FileFormatError(f"{file}: {what} too large: {size_text(info.st_size)}, "
+                                  f"at most {size_text(max_bytes)}")
         chunks: list[bytes] = []
         total = 0
         while total <= max_bytes:
@@ -132,7 +133,8 @@ class CsvTable:
             raise FileFormatError(f"{self.path}:{row.line}: column '{column}': expected a number of at most 64 "
                                   f"characters, got {len(text)} characters ({short(text)})")
         if text.lower().lstrip("+-") in ("nan", "inf", "infinity"):
-            raise FileFormatError(f"{self.path}:{row.line}: column '{column}': expected a finite number, got {short(text)}")
+            raise FileFormatError(f"{self.path}:{row.line}: column '{column}': expected a finite number, "
+                                  f"got {short(text)}")
         if not _NUMBER.fullmatch(text):
             raise FileFormatError(f"{self.path}:{row.line}: column '{column}': expected a number, got {short(text)}")
         value = float(text)
@@ -159,7 +161,8 @@ def read_csv(path: str | Path, what: str, columns: tuple[str, ...], max_rows: in
     rows: list[CsvRow] = []
     for number, line in enumerate(text.splitlines(), start=1):
         if len(line) > MAX_CSV_LINE_CHARS:
-            raise FileFormatError(f"{file}:{number}: line too long: {len(line)} characters, at most {MAX_CSV_LINE_CHARS}")
+            raise FileFormatError(f"{file}:{number}: line too long: {len(line)} characters, "
+                                  f"at most {MAX_CSV_LINE_CHARS}")
         if not line.strip() or line.lstrip().startswith("#"):
             continue
         try:

@@ -55,7 +55,7 @@ class CameraIntrinsics:
         object.__setattr__(self, "image_size_px", (width, height))
 
     @classmethod
-    def pinhole(cls, focal_px: float, image_size_px: tuple[int, int] = (640, 480)) -> "CameraIntrinsics":
+    def pinhole(cls, focal_px: float, image_size_px: tuple[int, int] = (640, 480)) -> CameraIntrinsics:
         """An ideal camera: fx = fy = ``focal_px``, principal point at the image centre, no distortion."""
         width, height = image_size_px
         matrix = np.array([[focal_px, 0.0, (width - 1) / 2.0], [0.0, focal_px, (height - 1) / 2.0], [0, 0, 1.0]])
@@ -70,7 +70,7 @@ class CameraIntrinsics:
         """Project points in the camera frame (m, shape (N, 3), z > 0) to pixels, shape (N, 2)."""
         points = np.asarray(points_camera_m, dtype=np.float64).reshape(-1, 3)
         pixels, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), self.camera_matrix_px, self.dist_coeffs)
-        return pixels.reshape(-1, 2)
+        return np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
 
     def undistort_pixels(self, pixels: ArrayLike) -> FloatArray:
         """Remove lens distortion from pixel coordinates (shape (N, 2)); returns ideal pixels (N, 2)."""
@@ -78,7 +78,7 @@ class CameraIntrinsics:
         if not self.has_distortion:
             return points.reshape(-1, 2).copy()
         ideal = cv2.undistortPoints(points, self.camera_matrix_px, self.dist_coeffs, P=self.camera_matrix_px)
-        return ideal.reshape(-1, 2)
+        return np.asarray(ideal, dtype=np.float64).reshape(-1, 2)
 
     def distort_pixels(self, ideal_px: ArrayLike) -> FloatArray:
         """Inverse of :meth:`undistort_pixels`: ideal pixels (N, 2) -> image pixels (N, 2)."""

@@ -14,7 +14,12 @@ from perception.boundedio import read_bytes
 from perception.errors import FileFormatError, InvalidInput
 from perception.imageheader import HeaderError, ImageHeader, image_header
 from perception.limits import (
-    MAX_FOLDER_ENTRIES, MAX_FOLDER_PIXELS, MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE_PX, MAX_POSES,
+    MAX_FOLDER_ENTRIES,
+    MAX_FOLDER_PIXELS,
+    MAX_IMAGE_BYTES,
+    MAX_IMAGE_PIXELS,
+    MAX_IMAGE_SIDE_PX,
+    MAX_POSES,
     MAX_TEMPLATE_PIXELS,
 )
 
@@ -29,7 +34,8 @@ def as_grey(image: NDArray, name: str = "image") -> NDArray[np.uint8]:
     if array.ndim == 2:
         return array
     if array.ndim == 3 and array.shape[2] in (3, 4):
-        return cv2.cvtColor(array, cv2.COLOR_BGR2GRAY if array.shape[2] == 3 else cv2.COLOR_BGRA2GRAY)
+        return np.asarray(cv2.cvtColor(array, cv2.COLOR_BGR2GRAY if array.shape[2] == 3 else cv2.COLOR_BGRA2GRAY),
+                          dtype=np.uint8)
     if array.ndim == 3 and array.shape[2] == 1:
         return array[:, :, 0]
     raise InvalidInput(f"{name}: expected shape (H, W) or (H, W, 3|4), got {array.shape}")
@@ -57,10 +63,11 @@ def _decode(file: Path, data: bytes, header: ImageHeader, grey: bool) -> NDArray
     try:
         image = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_GRAYSCALE if grey else cv2.IMREAD_COLOR)
     except cv2.error as error:
-        raise FileFormatError(f"{file}: not a readable {header.format} image ({str(error).strip().splitlines()[-1]})") from None
+        reason = str(error).strip().splitlines()[-1]
+        raise FileFormatError(f"{file}: not a readable {header.format} image ({reason})") from None
     if image is None or image.size == 0:
         raise FileFormatError(f"{file}: not a readable {header.format} image (OpenCV could not decode it)")
-    return image
+    return np.asarray(image, dtype=np.uint8)  # IMREAD_GRAYSCALE / IMREAD_COLOR decode to 8 bits
 
 
 def load_template(path: str | Path) -> NDArray[np.uint8]:

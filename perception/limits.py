@@ -4,9 +4,10 @@ A file past a limit is refused before it is parsed or decoded (or as soon as the
 the limit), with a :class:`~perception.errors.FileFormatError` naming the file, the line (and
 column) and the limit, so that no input can make loading slow, exhaust memory or overflow the
 interpreter's stack. Only regular files are read: a FIFO, a device such as ``/dev/zero``, a
-socket or a folder given as a file is refused before it is opened for reading. The values are generous for real calibration, pose, training and model
-files (see docs/perception.md, "Limits"); each is a module constant that a caller may pass
-differently where a function takes it as an argument.
+socket or a folder given as a file is refused before anything is read from it (it is opened
+without blocking and checked with ``fstat``). The values are generous for real calibration,
+pose, training and model files (see docs/perception.md, "Limits"); each is a module constant
+that a caller may pass differently where a function takes it as an argument.
 """
 
 from __future__ import annotations

@@ -126,7 +126,8 @@ class YamlDocument:
         if sizes is not None:
             allowed = sorted(set(sizes))
             if array.ndim != 1 or array.size not in allowed:
-                raise self.error(field, f"expected a list of {' or '.join(map(str, allowed))} numbers, got {short(value)}")
+                raise self.error(field, f"expected a list of {' or '.join(map(str, allowed))} numbers, "
+                                        f"got {short(value)}")
         return array
 
     def number(self, field: str, minimum: float | None = None, optional: bool = False,
@@ -172,6 +173,6 @@ def dump_yaml(path: str | Path, data: dict[str, Any], header: str = "") -> None:
 
 def to_plain(array: NDArray[np.float64] | float, digits: int = 12) -> Any:
     """Nested Python floats rounded to ``digits`` significant decimals, for YAML output."""
-    if np.isscalar(array):
+    if isinstance(array, (int, float, np.floating, np.integer)):
         return float(f"{float(array):.{digits}g}")
     return [to_plain(item, digits) for item in np.asarray(array).tolist()]

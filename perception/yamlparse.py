@@ -126,7 +126,8 @@ class _Composer:
             self.check_tag(event)
         value = event.value
         if len(value) > self.max_scalar_chars:
-            raise self.fail(event.start_mark, f"value too long: {len(value)} characters, at most {self.max_scalar_chars}")
+            raise self.fail(event.start_mark,
+                            f"value too long: {len(value)} characters, at most {self.max_scalar_chars}")
         self.total += 1
         if self.total > self.max_nodes:
             self.count(event, 0)
@@ -152,7 +153,8 @@ class _Composer:
     def start(self, event: events.CollectionStartEvent) -> None:
         self.check_tag(event)
         if len(self.stack) >= self.max_depth:
-            raise self.fail(event.start_mark, f"nesting too deep: more than {self.max_depth} levels of lists and mappings")
+            raise self.fail(event.start_mark,
+                            f"nesting too deep: more than {self.max_depth} levels of lists and mappings")
         if self.stack and isinstance(self.stack[-1].node, MappingNode) and self.stack[-1].key is None:
             raise self.fail(event.start_mark, "a mapping key must be a plain value, not a list or a mapping")
         start_total = self.total
@@ -221,7 +223,10 @@ def parse_yaml(text: str, path: str, max_nodes: int = MAX_YAML_NODES, max_depth:
             line = text.count("\n", 0, position) + 1
             where = f":{line}:{position - (text.rfind(chr(10), 0, position) + 1) + 1}"
         character, reason = getattr(error, "character", None), getattr(error, "reason", None)
-        problem = f"character #x{character:04x}: {reason}" if isinstance(character, int) else " ".join(str(error).split())
+        if isinstance(character, int):
+            problem = f"character #x{character:04x}: {reason}"
+        else:
+            problem = " ".join(str(error).split())
         raise FileFormatError(f"{path}{where}: invalid YAML: {problem}") from None
     finally:
         loader.dispose()

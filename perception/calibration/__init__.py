@@ -4,7 +4,13 @@ from perception.calibration.chessboard import Chessboard, find_corners
 from perception.calibration.eye_in_hand import EyeInHandCalibration, board_poses, calibrate_eye_in_hand
 from perception.calibration.files import load_hand_eye, load_intrinsics, save_hand_eye, save_intrinsics
 from perception.calibration.handeye import (
-    HAND_EYE_METHODS, BoardSpread, HandEyeResult, best_result, board_spread, calibrate_hand_eye, calibrate_hand_eye_methods,
+    HAND_EYE_METHODS,
+    BoardSpread,
+    HandEyeResult,
+    best_result,
+    board_spread,
+    calibrate_hand_eye,
+    calibrate_hand_eye_methods,
 )
 from perception.calibration.intrinsics import CameraCalibration, calibrate_camera
 from perception.calibration.poses import load_robot_poses, save_robot_poses

@@ -40,7 +40,7 @@ class Chessboard:
             raise InvalidInput(f"square size: expected a positive length in mm, got {self.square_mm}")
 
     @classmethod
-    def parse(cls, board: str, square_mm: float) -> "Chessboard":
+    def parse(cls, board: str, square_mm: float) -> Chessboard:
         """From ``"9x6"`` (inner corners, columns x rows) and the square size in mm."""
         try:
             columns, rows = (int(part) for part in board.lower().split("x"))
@@ -59,7 +59,8 @@ class Chessboard:
         return self.inner_corners[0] * self.inner_corners[1]
 
 
-def find_corners(image: NDArray, board: Chessboard, subpix_window_px: int = 11, orient: bool = True) -> FloatArray | None:
+def find_corners(image: NDArray, board: Chessboard, subpix_window_px: int = 11,
+                 orient: bool = True) -> FloatArray | None:
     """Inner corners of ``board`` in ``image`` refined to sub-pixel, shape (N, 2), or None.
 
     See :func:`locate_board` (this drops the reason).
@@ -94,7 +95,8 @@ def locate_board(image: NDArray, board: Chessboard, subpix_window_px: int = 11, 
     columns, rows = board.inner_corners
     if not found or corners is None or len(corners) != board.corner_count:
         return None, f"no {columns}x{rows} inner-corner pattern found"
-    refined = cv2.cornerSubPix(grey, corners.astype(np.float32), (subpix_window_px, subpix_window_px), (-1, -1), _SUBPIX_CRITERIA)
+    window = (subpix_window_px, subpix_window_px)
+    refined = cv2.cornerSubPix(grey, corners.astype(np.float32), window, (-1, -1), _SUBPIX_CRITERIA)
     points = refined.reshape(-1, 2).astype(np.float64)
     side = _larger_board_side(grey, points, board)
     if side:
@@ -112,7 +114,7 @@ def _outside_intensity(grey: NDArray[np.uint8], corner: FloatArray, inner_diagon
     """Mean grey level half a square diagonally outside ``corner`` (away from ``inner_diagonal``)."""
     probe = corner + 0.5 * (corner - inner_diagonal)
     radius = max(1, int(0.15 * np.linalg.norm(corner - inner_diagonal)))
-    x, y = int(round(probe[0])), int(round(probe[1]))
+    x, y = round(float(probe[0])), round(float(probe[1]))
     patch = grey[max(0, y - radius):y + radius + 1, max(0, x - radius):x + radius + 1]
     return float(patch.mean()) if patch.size else 128.0
 
@@ -141,16 +143,17 @@ def _larger_board_side(grey: NDArray[np.uint8], points: FloatArray, board: Chess
         return ""
 
     def to_image(cells: FloatArray) -> FloatArray:
-        projected = np.column_stack([cells, np.ones(len(cells))]) @ homography.T
-        return projected[:, :2] / projected[:, 2:3]
+        projected = np.column_stack([cells, np.ones(len(cells))]) @ np.asarray(homography, dtype=np.float64).T
+        return np.asarray(projected[:, :2] / projected[:, 2:3], dtype=np.float64)
 
     def strength(cells: FloatArray) -> FloatArray:
         centre = to_image(cells)
-        step_u = to_image(cells + [0.5, 0.0]) - to_image(cells - [0.5, 0.0])
-        step_v = to_image(cells + [0.0, 0.5]) - to_image(cells - [0.0, 0.5])
+        half_u, half_v = np.array([0.5, 0.0]), np.array([0.0, 0.5])
+        step_u = to_image(cells + half_u) - to_image(cells - half_u)
+        step_v = to_image(cells + half_v) - to_image(cells - half_v)
         return _saddle_strength(grey, centre, step_u, step_v)
 
-    grey = cv2.blur(grey, (3, 3))
+    grey = np.asarray(cv2.blur(grey, (3, 3)), dtype=np.uint8)
     reference = float(np.median(strength(grid)))
     if reference <= 0:
         return ""

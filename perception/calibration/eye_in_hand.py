@@ -52,7 +52,8 @@ def board_poses(views: Sequence[BoardView], board: Chessboard, intrinsics: Camer
                                       flags=cv2.SOLVEPNP_IPPE)
         if not ok:
             raise CalibrationError(f"{view.name}: no board pose from its corners")
-        rvec, tvec = cv2.solvePnPRefineLM(points, view.corners_px, intrinsics.camera_matrix_px, intrinsics.dist_coeffs, rvec, tvec)
+        rvec, tvec = cv2.solvePnPRefineLM(points, view.corners_px, intrinsics.camera_matrix_px, intrinsics.dist_coeffs,
+                                          rvec, tvec)
         poses.append(matrix_from_rotvec_translation(rvec.reshape(3), tvec.reshape(3)))
     return poses
 
@@ -66,7 +67,8 @@ def view_rms_px(views: Sequence[BoardView], poses: Sequence[FloatArray], board: 
     for view, pose in zip(views, poses):
         rvec, _ = cv2.Rodrigues(pose[:3, :3])
         projected, _ = cv2.projectPoints(points, rvec, pose[:3, 3], intrinsics.camera_matrix_px, intrinsics.dist_coeffs)
-        out.append(float(np.sqrt(np.mean(np.sum((projected.reshape(-1, 2) - view.corners_px.reshape(-1, 2)) ** 2, axis=1)))))
+        residuals = projected.reshape(-1, 2) - view.corners_px.reshape(-1, 2)
+        out.append(float(np.sqrt(np.mean(np.sum(residuals**2, axis=1)))))
     return out
 
 
@@ -100,7 +102,8 @@ def calibrate_eye_in_hand(
         InvalidInput: lengths differ. CalibrationError: too few usable views, degenerate motion.
     """
     if not (len(images) == len(names) == len(flange2base)):
-        raise InvalidInput(f"{len(images)} images, {len(names)} names and {len(flange2base)} robot poses; need one pose per image")
+        raise InvalidInput(f"{len(images)} images, {len(names)} names and {len(flange2base)} robot poses; "
+                           "need one pose per image")
     views, rejected, reasons = detect_board_views(images, names, board)
     if len(views) < min_views:
         raise too_few_views_error(board, len(views), len(images), min_views, reasons)
@@ -111,7 +114,9 @@ def calibrate_eye_in_hand(
     given = intrinsics
 
     def camera_model(used: Sequence[BoardView]) -> CameraIntrinsics:
-        return given if given is not None else calibrate_from_views(used, board, next(iter(sizes)), rejected, reasons).intrinsics
+        if given is not None:
+            return given
+        return calibrate_from_views(used, board, next(iter(sizes)), rejected, reasons).intrinsics
 
     intrinsics = camera_model(views)
     boards = board_poses(views, board, intrinsics)
@@ -131,4 +136,5 @@ def calibrate_eye_in_hand(
     robot = [np.asarray(pose, dtype=np.float64) for pose, name in zip(flange2base, names) if name not in rejected]
     results = calibrate_hand_eye_methods(robot, boards, methods)
     chosen = best_result(results) if (methods == "all" or len(results) > 1) else next(iter(results.values()))
-    return EyeInHandCalibration(intrinsics, estimated, results, chosen, boards, [v.name for v in views], rejected, reasons)
+    return EyeInHandCalibration(intrinsics, estimated, results, chosen, boards, [v.name for v in views], rejected,
+                                reasons)

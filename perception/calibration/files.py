@@ -34,10 +34,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from perception.boundedio import short
 from perception.calibration.chessboard import Chessboard
 from perception.calibration.handeye import HandEyeResult
 from perception.camera import CameraIntrinsics
-from perception.boundedio import short
 from perception.errors import InvalidInput
 from perception.geometry import as_transform, matrix_from_rotvec_translation, rotvec_translation_from_matrix
 from perception.limits import MAX_IMAGE_SIDE_PX
@@ -100,14 +100,17 @@ def save_hand_eye(path: str | Path, chosen: HandEyeResult, all_results: dict[str
     if all_results:
         data["methods"] = {name: {**_pose_entry(result.camera2flange), "board_spread": _spread_entry(result)}
                            for name, result in all_results.items()}
-    dump_yaml(path, data, "chargehand eye-in-hand calibration: camera2flange takes camera-frame points (OpenCV\n"
-                          "optical frame) to flange (tool0) coordinates; metres, radians" + (f"\n{comment}" if comment else ""))
+    header = ("chargehand eye-in-hand calibration: camera2flange takes camera-frame points (OpenCV\n"
+              "optical frame) to flange (tool0) coordinates; metres, radians")
+    dump_yaml(path, data, header + (f"\n{comment}" if comment else ""))
 
 
 def _spread_entry(result: HandEyeResult) -> dict[str, float]:
     spread = result.spread
-    return {"translation_rms_mm": to_plain(spread.translation_rms_mm, 6), "rotation_rms_deg": to_plain(spread.rotation_rms_deg, 6),
-            "translation_max_mm": to_plain(spread.translation_max_mm, 6), "rotation_max_deg": to_plain(spread.rotation_max_deg, 6)}
+    return {"translation_rms_mm": to_plain(spread.translation_rms_mm, 6),
+            "rotation_rms_deg": to_plain(spread.rotation_rms_deg, 6),
+            "translation_max_mm": to_plain(spread.translation_max_mm, 6),
+            "rotation_max_deg": to_plain(spread.rotation_max_deg, 6)}
 
 
 def load_hand_eye(path: str | Path) -> FloatArray:
@@ -129,9 +132,11 @@ def load_hand_eye(path: str | Path) -> FloatArray:
     if "translation_m" in doc.data:
         given = doc.array("translation_m", shape=(3,))
         if np.abs(given - translation).max() > 1e-6:
-            raise doc.error("translation_m", f"{given.tolist()} disagrees with the last column of camera2flange {translation.tolist()}")
+            raise doc.error("translation_m", f"{given.tolist()} disagrees with the last column of camera2flange "
+                                             f"{translation.tolist()}")
     if "rotvec_rad" in doc.data:
         given = doc.array("rotvec_rad", shape=(3,))
         if np.abs(matrix_from_rotvec_translation(given, translation)[:3, :3] - pose[:3, :3]).max() > 1e-6:
-            raise doc.error("rotvec_rad", f"{given.tolist()} disagrees with the rotation of camera2flange (rotvec {rotvec.tolist()})")
+            raise doc.error("rotvec_rad", f"{given.tolist()} disagrees with the rotation of camera2flange "
+                                          f"(rotvec {rotvec.tolist()})")
     return pose

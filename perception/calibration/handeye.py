@@ -9,6 +9,7 @@ degrees) measures the calibration (and the data) without knowing the truth.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -18,7 +19,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from perception.errors import CalibrationError, InvalidInput
 from perception.geometry import (
-    as_transform, invert_transform, matrix_from_rotation_translation, mean_rotation, rotation_angle_deg,
+    as_transform,
+    invert_transform,
+    matrix_from_rotation_translation,
+    mean_rotation,
+    rotation_angle_deg,
 )
 
 FloatArray = NDArray[np.float64]
@@ -58,9 +63,11 @@ class HandEyeResult:
     spread: BoardSpread
 
 
-def board_spread(flange2base: Sequence[ArrayLike], board2camera: Sequence[ArrayLike], camera2flange: ArrayLike) -> BoardSpread:
+def board_spread(flange2base: Sequence[ArrayLike], board2camera: Sequence[ArrayLike],
+                 camera2flange: ArrayLike) -> BoardSpread:
     """Spread of ``flange2base_i @ camera2flange @ board2camera_i`` over the views."""
-    implied = np.array([np.asarray(f) @ np.asarray(camera2flange) @ np.asarray(b) for f, b in zip(flange2base, board2camera)])
+    mount = np.asarray(camera2flange)
+    implied = np.array([np.asarray(f) @ mount @ np.asarray(b) for f, b in zip(flange2base, board2camera)])
     mean_r = mean_rotation(implied[:, :3, :3])
     mean_t = implied[:, :3, 3].mean(axis=0)
     translation_mm = np.linalg.norm(implied[:, :3, 3] - mean_t, axis=1) * 1000.0
@@ -81,7 +88,7 @@ def check_motion(flange2base: Sequence[FloatArray], min_rotation_deg: float = 5.
     if len(flange2base) < 3:
         raise CalibrationError(f"hand-eye calibration needs at least 3 robot poses, got {len(flange2base)}")
     axes, angles = [], []
-    for first, second in zip(flange2base[:-1], flange2base[1:]):
+    for first, second in itertools.pairwise(flange2base):
         relative = invert_transform(first) @ second
         angle = rotation_angle_deg(relative[:3, :3])
         angles.append(angle)
@@ -97,7 +104,8 @@ def check_motion(flange2base: Sequence[FloatArray], min_rotation_deg: float = 5.
         raise CalibrationError("all robot motions rotate about (nearly) one axis; vary the rotation axis between views")
 
 
-def calibrate_hand_eye(flange2base: Sequence[ArrayLike], board2camera: Sequence[ArrayLike], method: str = "tsai") -> HandEyeResult:
+def calibrate_hand_eye(flange2base: Sequence[ArrayLike], board2camera: Sequence[ArrayLike],
+                       method: str = "tsai") -> HandEyeResult:
     """``camera2flange`` by one of :data:`HAND_EYE_METHODS`.
 
     Args:

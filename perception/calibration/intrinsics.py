@@ -60,7 +60,8 @@ def detect_board_views(images: Sequence[NDArray], names: Sequence[str], board: C
     return views, rejected, reasons
 
 
-def too_few_views_error(board: Chessboard, found: int, total: int, min_views: int, reasons: Sequence[str]) -> CalibrationError:
+def too_few_views_error(board: Chessboard, found: int, total: int, min_views: int,
+                        reasons: Sequence[str]) -> CalibrationError:
     """The error for a calibration with too few usable views, with the most common reason."""
     columns, rows = board.inner_corners
     message = f"the {columns}x{rows} board was found in {found} of {total} images, need {min_views}"
@@ -109,6 +110,7 @@ def calibrate_from_views(views: Sequence[BoardView], board: Chessboard, image_si
     for points, view, rvec, tvec in zip(object_points, views, rvecs, tvecs):
         projected, _ = cv2.projectPoints(points, rvec, tvec, camera_matrix, dist)
         per_view.append(float(np.sqrt(np.mean(np.sum((projected.reshape(-1, 2) - view.corners_px) ** 2, axis=1)))))
-    intrinsics = CameraIntrinsics(camera_matrix, dist.reshape(-1), image_size_px, float(rms))
+    intrinsics = CameraIntrinsics(np.asarray(camera_matrix, dtype=np.float64),
+                                  np.asarray(dist, dtype=np.float64).reshape(-1), image_size_px, float(rms))
     poses = [matrix_from_rotvec_translation(rvec.reshape(3), tvec.reshape(3)) for rvec, tvec in zip(rvecs, tvecs)]
     return CameraCalibration(intrinsics, poses, per_view, [view.name for view in views], list(rejected), list(reasons))

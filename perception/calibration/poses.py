@@ -85,24 +85,26 @@ def _load_yaml(file: Path) -> dict[str, FloatArray]:
     for index, entry in enumerate(entries):
         where = ("poses", index)
         if not isinstance(entry, dict):
-            raise doc.error(where, "expected a mapping with 'image' and 'flange2base' (or 'translation_m' and 'rotvec_rad')")
+            raise doc.error(where, "expected a mapping with 'image' and 'flange2base' "
+                                   "(or 'translation_m' and 'rotvec_rad')")
         unknown = set(entry) - {"image", "flange2base", "translation_m", "rotvec_rad"}
         if unknown:
-            raise doc.error(where + (sorted(unknown, key=str)[0],), "unknown field; allowed: image, flange2base, translation_m, rotvec_rad")
+            raise doc.error((*where, sorted(unknown, key=str)[0]),
+                            "unknown field; allowed: image, flange2base, translation_m, rotvec_rad")
         image = entry.get("image")
         if not isinstance(image, str) or not image:
-            raise doc.error(where + ("image",), f"expected an image file name, got {short(image)}")
+            raise doc.error((*where, "image"), f"expected an image file name, got {short(image)}")
         if image in poses:
-            raise doc.error(where + ("image",), f"{short(image)} appears twice")
+            raise doc.error((*where, "image"), f"{short(image)} appears twice")
         if "flange2base" in entry:
-            matrix = doc.array(where + ("flange2base",), shape=(4, 4))
+            matrix = doc.array((*where, "flange2base"), shape=(4, 4))
             try:
                 poses[image] = as_transform(matrix, "flange2base", tol=1e-5)
             except InvalidInput as error:
-                raise doc.error(where + ("flange2base",), str(error).split(": ", 1)[-1]) from error
+                raise doc.error((*where, "flange2base"), str(error).split(": ", 1)[-1]) from error
         elif "translation_m" in entry and "rotvec_rad" in entry:
-            poses[image] = matrix_from_rotvec_translation(doc.array(where + ("rotvec_rad",), shape=(3,)),
-                                                          doc.array(where + ("translation_m",), shape=(3,)))
+            poses[image] = matrix_from_rotvec_translation(doc.array((*where, "rotvec_rad"), shape=(3,)),
+                                                          doc.array((*where, "translation_m"), shape=(3,)))
         else:
             raise doc.error(where, "expected 'flange2base' (4x4) or both 'translation_m' and 'rotvec_rad'")
     return poses

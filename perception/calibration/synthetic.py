@@ -76,7 +76,9 @@ def synthetic_hand_eye_scene(
     board2base = matrix_from_rotation_translation(np.diag([1.0, -1.0, -1.0]), [0.45, 0.1, 0.02])
     points = board.object_points_m()
     centre_board = points.mean(axis=0)
-    flange_true, flange_noisy, corners = [], [], []
+    flange_true: list[FloatArray] = []
+    flange_noisy: list[FloatArray] = []
+    corners: list[FloatArray] = []
     width, height = camera.image_size_px
     while len(flange_true) < poses:
         direction = Rotation.from_rotvec(_random_tilt(rng, max_view_angle_deg)).apply([0.0, 0.0, -1.0])
@@ -93,7 +95,8 @@ def synthetic_hand_eye_scene(
         if pixels.min() < 10 or pixels[:, 0].max() > width - 10 or pixels[:, 1].max() > height - 10:
             continue
         flange2base = board2base @ camera2board @ invert_transform(truth)
-        noise = matrix_from_rotvec_translation(rng.normal(0.0, np.radians(robot_noise_deg), 3), rng.normal(0.0, robot_noise_mm / 1000.0, 3))
+        noise = matrix_from_rotvec_translation(rng.normal(0.0, np.radians(robot_noise_deg), 3),
+                                               rng.normal(0.0, robot_noise_mm / 1000.0, 3))
         flange_true.append(flange2base)
         flange_noisy.append(flange2base @ noise)
         corners.append(pixels + rng.normal(0.0, corner_noise_px, pixels.shape))

@@ -89,9 +89,11 @@ class CalibrateCommand(PerceptionCommand):
         """Options of ``calibrate hand-eye`` (a subclass may add e.g. ``--sim``)."""
         self._board_options(parser)
         parser.add_argument("--poses", type=Path, help="flange2base per image: .csv (x,y,z m, rx,ry,rz rad) or .yaml")
-        parser.add_argument("--intrinsics", type=Path, default=None, help="intrinsics YAML (default: estimate from the images)")
+        parser.add_argument("--intrinsics", type=Path, default=None,
+                            help="intrinsics YAML (default: estimate from the images)")
         parser.add_argument("--method", default="tsai",
-                            help=f"{' | '.join(HAND_EYE_METHODS)} | all (default tsai, the paper's; all: run every method)")
+                            help=f"{' | '.join(HAND_EYE_METHODS)} | all "
+                                 "(default tsai, the paper's; all: run every method)")
         parser.add_argument("--choose", default="spread",
                             help="with --method all, the result written as camera2flange: a method name, or spread "
                                  "(the smallest board spread; default)")
@@ -108,7 +110,8 @@ class CalibrateCommand(PerceptionCommand):
             if board is not None:
                 return board
         if args.board is None or args.square_mm is None:
-            raise InvalidInput("--board and --square-mm are required (inner corners COLUMNSxROWS and the square side in mm)")
+            raise InvalidInput("--board and --square-mm are required "
+                               "(inner corners COLUMNSxROWS and the square side in mm)")
         return Chessboard.parse(args.board, args.square_mm)
 
     def hand_eye_comment(self, args: argparse.Namespace, views: CollectedViews) -> str:
@@ -154,11 +157,13 @@ class CalibrateCommand(PerceptionCommand):
         result = calibrate_camera(views.images, board, views.names)
         save_intrinsics(args.output, result.intrinsics, board, len(result.used))
         k = result.intrinsics.camera_matrix_px
+        columns, rows = board.inner_corners
         print(f"camera calibrated from {len(result.used)} of {len(views.images)} images "
-              f"({board.inner_corners[0]}x{board.inner_corners[1]} board, {board.square_mm:g} mm squares)", file=self.out)
+              f"({columns}x{rows} board, {board.square_mm:g} mm squares)", file=self.out)
         print(f"  RMS reprojection error: {result.intrinsics.rms_px:.4f} px", file=self.out)
         print(f"  fx {k[0, 0]:.3f}  fy {k[1, 1]:.3f}  cx {k[0, 2]:.3f}  cy {k[1, 2]:.3f} px", file=self.out)
-        print(f"  dist_coeffs (k1 k2 p1 p2 k3): {' '.join(f'{v:.5f}' for v in result.intrinsics.dist_coeffs)}", file=self.out)
+        dist = " ".join(f"{v:.5f}" for v in result.intrinsics.dist_coeffs)
+        print(f"  dist_coeffs (k1 k2 p1 p2 k3): {dist}", file=self.out)
         for reason in result.reasons:
             print(f"  skipped {reason}", file=self.out)
         print(f"  written {args.output}", file=self.out)
@@ -170,7 +175,8 @@ class CalibrateCommand(PerceptionCommand):
             raise InvalidInput(f"--method: expected one of {', '.join(HAND_EYE_METHODS)} or all, got {args.method!r}")
         choose = str(args.choose).lower()
         if choose != "spread" and choose not in HAND_EYE_METHODS:
-            raise InvalidInput(f"--choose: expected spread or one of {', '.join(HAND_EYE_METHODS)}, got {args.choose!r}")
+            raise InvalidInput(f"--choose: expected spread or one of {', '.join(HAND_EYE_METHODS)}, "
+                               f"got {args.choose!r}")
         if choose != "spread" and method not in ("all", choose):
             raise InvalidInput(f"--choose {choose}: that method is not run with --method {method} (use --method all)")
         intrinsics = load_intrinsics(args.intrinsics) if args.intrinsics is not None else None
@@ -188,11 +194,13 @@ class CalibrateCommand(PerceptionCommand):
             source = f"from {args.intrinsics}" if args.intrinsics is not None else "reported by the camera"
         if views.source:
             print(views.source, file=self.out)
-        print(f"hand-eye calibrated from {len(result.used)} of {len(views.images)} views (intrinsics {source}"
-              + (f", RMS {result.intrinsics.rms_px:.3f} px" if result.intrinsics.rms_px is not None else "") + ")", file=self.out)
+        rms = f", RMS {result.intrinsics.rms_px:.3f} px" if result.intrinsics.rms_px is not None else ""
+        print(f"hand-eye calibrated from {len(result.used)} of {len(views.images)} views (intrinsics {source}{rms})",
+              file=self.out)
         truth = views.camera2flange_true
         print("  method       translation_m (x, y, z)              rotvec_rad (x, y, z)           "
-              "board spread: mm RMS/max, deg RMS/max" + ("   error vs true mount" if truth is not None else ""), file=self.out)
+              "board spread: mm RMS/max, deg RMS/max" + ("   error vs true mount" if truth is not None else ""),
+              file=self.out)
         for name, entry in result.results.items():
             rotvec, translation = rotvec_translation_from_matrix(entry.camera2flange)
             spread = entry.spread
@@ -207,6 +215,8 @@ class CalibrateCommand(PerceptionCommand):
             print(line, file=self.out)
         for reason in result.reasons:
             print(f"  skipped {reason}", file=self.out)
-        why = "" if len(result.results) == 1 else (": the smallest board spread" if choose == "spread" else ", by --choose")
+        why = ""
+        if len(result.results) > 1:
+            why = ": the smallest board spread" if choose == "spread" else ", by --choose"
         print(f"  written {args.output} (method {chosen.method}{why})", file=self.out)
         return EXIT_OK

@@ -11,7 +11,13 @@ from typing import TextIO
 import cv2
 
 from perception.errors import (
-    BoardNotFound, CalibrationError, DetectorUnavailable, FileFormatError, InvalidInput, ModelFileError, PerceptionError,
+    BoardNotFound,
+    CalibrationError,
+    DetectorUnavailable,
+    FileFormatError,
+    InvalidInput,
+    ModelFileError,
+    PerceptionError,
     TagNotFound,
 )
 

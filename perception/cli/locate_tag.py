@@ -68,7 +68,8 @@ class LocateTagCommand(PerceptionCommand):
         detector: Any
         if detector_name == "aruco":
             if abs(geometry.width_mm - geometry.height_mm) > 1e-9:
-                raise InvalidInput(f"--tag-size-mm: an ArUco marker is square (side x side mm), got {args.tag_size_mm!r}")
+                raise InvalidInput(f"--tag-size-mm: an ArUco marker is square (side x side mm), "
+                                   f"got {args.tag_size_mm!r}")
             detector = ArucoTagDetector(geometry.width_mm, args.marker_id, args.aruco_dictionary)
         else:
             if args.template is None:
@@ -84,7 +85,8 @@ class LocateTagCommand(PerceptionCommand):
             return EXIT_FAILED
         if args.annotate is not None:
             if not cv2.imwrite(str(args.annotate), annotate_detection(image, detection, camera)):
-                self.fail(f"invalid input: {args.annotate}: cannot write the annotated image (unknown suffix or folder)")
+                self.fail(f"invalid input: {args.annotate}: cannot write the annotated image "
+                          "(unknown suffix or folder)")
                 return EXIT_INVALID
         report = detection_report(detection, camera)
         print(json.dumps(report, indent=2) if args.json else format_report(report), file=self.out)
@@ -109,7 +111,8 @@ def detection_report(detection: TagDetection, camera: CameraIntrinsics) -> dict[
     return {
         "found": True,
         "detector": detection.detector,
-        "corners_px": {label: [round(float(v), 3) for v in corner] for label, corner in zip("ABCD", detection.corners_px)},
+        "corners_px": {label: [round(float(v), 3) for v in corner]
+                       for label, corner in zip("ABCD", detection.corners_px)},
         "tag2camera": [[round(float(v), 9) for v in row] for row in detection.tag2camera],
         "translation_mm": [round(float(v) * 1000.0, 3) for v in translation],
         "rotvec_rad": [round(float(v), 6) for v in rotvec],
@@ -120,7 +123,8 @@ def detection_report(detection: TagDetection, camera: CameraIntrinsics) -> dict[
             "matches": match.match_count if match is not None else None,
             "reprojection_error_px": round(detection.reprojection_error_px, 4),
             "refined": match.refined if match is not None else None,
-            "ecc_correlation": round(match.ecc_correlation, 4) if match is not None and match.ecc_correlation is not None else None,
+            "ecc_correlation": (round(match.ecc_correlation, 4)
+                                if match is not None and match.ecc_correlation is not None else None),
             "ippe_disagreement_deg": round(detection.ippe_disagreement_deg, 4),
             "rotation_std_deg_bound": round(detection.rotation_std_deg, 4),
         },
@@ -134,7 +138,8 @@ def format_report(report: dict[str, Any]) -> str:
     lines += [f"  corner {label}: ({xy[0]:.2f}, {xy[1]:.2f}) px" for label, xy in report["corners_px"].items()]
     t = report["translation_mm"]
     r = report["rotvec_rad"]
-    lines.append(f"  tag2camera translation: ({t[0]:.2f}, {t[1]:.2f}, {t[2]:.2f}) mm, distance {report['distance_mm']:.1f} mm")
+    lines.append(f"  tag2camera translation: ({t[0]:.2f}, {t[1]:.2f}, {t[2]:.2f}) mm, "
+                 f"distance {report['distance_mm']:.1f} mm")
     lines.append(f"  tag2camera rotation vector: ({r[0]:.5f}, {r[1]:.5f}, {r[2]:.5f}) rad; "
                  f"view obliqueness {report['view_obliqueness_deg']:.2f} deg")
     lines.append("  tag2camera (4x4, m):")

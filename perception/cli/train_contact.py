@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
-import numpy as np
 from numpy.typing import NDArray
 
 from perception.cli.common import EXIT_OK, PerceptionCommand, check_output_path
@@ -36,7 +36,8 @@ class TrainContactCommand(PerceptionCommand):
         parser.add_argument("--sigma", type=float, default=1.0, help="RBF width (gamma = 1/(2 sigma^2)), default 1")
         parser.add_argument("--C", type=float, default=None, help=self.penalty_help)
         parser.add_argument("--folds", type=int, default=5, help="cross-validation folds, default 5")
-        parser.add_argument("--seed", type=int, default=0, help="seed of the fold split (and of a simulated data source), default 0")
+        parser.add_argument("--seed", type=int, default=0,
+                            help="seed of the fold split (and of a simulated data source), default 0")
 
     #: help of ``--C``; a subclass whose data source wants another default says so here
     penalty_help = "SVM penalty, default 1"
@@ -49,7 +50,7 @@ class TrainContactCommand(PerceptionCommand):
         """Options naming the training data (a subclass may add e.g. ``--sim``)."""
         parser.add_argument("--csv", type=Path, help="labelled wrenches: Fx,Fy,Fz,Mx,My,Mz,label")
 
-    def collect(self, args: argparse.Namespace) -> tuple[NDArray[np.float64], ...]:
+    def collect(self, args: argparse.Namespace) -> tuple[NDArray[Any], ...]:
         """Wrenches (N, 6), labels (N,) and optionally a group per sample (N,) for grouped
         cross-validation; override to take them from elsewhere."""
         from perception.contact.training import load_contact_csv
@@ -61,7 +62,8 @@ class TrainContactCommand(PerceptionCommand):
     def execute(self, args: argparse.Namespace) -> int:
         penalty = args.C if args.C is not None else self.default_penalty(args)
         if not args.sigma > 0 or not penalty > 0 or args.folds < 2:
-            raise InvalidInput(f"--sigma and --C must be positive and --folds at least 2 (got {args.sigma}, {penalty}, {args.folds})")
+            raise InvalidInput(f"--sigma and --C must be positive and --folds at least 2 "
+                               f"(got {args.sigma}, {penalty}, {args.folds})")
         if args.output.suffix != ".skops":
             raise InvalidInput(f"-o {args.output}: the model file must end in .skops")
         check_output_path(args.output, "-o")

@@ -4,7 +4,11 @@ from perception.contact.classifier import ADVANCE, JAMMED, ContactClassifier, Fa
 from perception.contact.features import fit_normalizers, wrench_features
 from perception.contact.model_io import TRUSTED_TYPES, load_contact_model, save_contact_model
 from perception.contact.training import (
-    TrainingReport, load_contact_csv, save_contact_csv, train_contact_classifier, train_contact_csv,
+    TrainingReport,
+    load_contact_csv,
+    save_contact_csv,
+    train_contact_classifier,
+    train_contact_csv,
 )
 
 __all__ = [

@@ -12,6 +12,7 @@ without the square; the Gaussian RBF it names, and scikit-learn, square it.)
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -23,6 +24,8 @@ from sklearn.utils.validation import check_is_fitted, validate_data
 from perception.contact.features import NORMALISED_COMPONENTS, fit_normalizers, wrench_features
 
 FloatArray = NDArray[np.float64]
+#: one wrench [Fx, Fy, Fz, Mx, My, Mz] (N, N m): a float64 array of shape (6,) or 6 numbers
+Wrench = Sequence[float] | NDArray[np.float64]
 
 ADVANCE = 1  #: label: the plug may advance
 JAMMED = 0  #: label: jammed or misaligned, correct before advancing
@@ -53,20 +56,22 @@ class ContactClassifier(ClassifierMixin, BaseEstimator):
         """scikit-learn's RBF ``gamma`` = 1 / (2 sigma^2)."""
         return 1.0 / (2.0 * float(self.sigma) ** 2)
 
-    def fit(self, X: ArrayLike, y: ArrayLike) -> "ContactClassifier":
+    def fit(self, X: ArrayLike, y: ArrayLike) -> ContactClassifier:
         """Learn the normalisers and the SVM from wrenches (N, 6) and labels (N,)."""
         if not (isinstance(self.sigma, (int, float)) and self.sigma > 0):
             raise ValueError(f"sigma must be a positive number, got {self.sigma!r}")
-        X, y = validate_data(self, X, y, dtype=np.float64)
-        check_classification_targets(y)
-        classes = np.unique(y)
+        wrenches, labels = validate_data(self, X, y, dtype=np.float64)
+        check_classification_targets(labels)
+        classes = np.unique(labels)
         if len(classes) < 2:
-            raise ValueError(f"the gate needs samples of both labels (1 advance, 0 jammed); got 1 class ({classes.tolist()})")
-        if X.shape[1] != 6:
-            raise ValueError(f"X must be wrenches [Fx, Fy, Fz, Mx, My, Mz] (6 columns); got {X.shape[1]} feature(s)")
-        self.normalizers_ = fit_normalizers(X)
+            raise ValueError(f"the gate needs samples of both labels (1 advance, 0 jammed); "
+                             f"got 1 class ({classes.tolist()})")
+        if wrenches.shape[1] != 6:
+            raise ValueError(f"X must be wrenches [Fx, Fy, Fz, Mx, My, Mz] (6 columns); "
+                             f"got {wrenches.shape[1]} feature(s)")
+        self.normalizers_ = fit_normalizers(wrenches)
         self.svc_ = SVC(kernel="rbf", gamma=self.gamma, C=self.C, class_weight=self.class_weight)
-        self.svc_.fit(wrench_features(X, self.normalizers_), y)
+        self.svc_.fit(wrench_features(wrenches, self.normalizers_), labels)
         self.classes_ = self.svc_.classes_
         return self
 
@@ -85,7 +90,7 @@ class ContactClassifier(ClassifierMixin, BaseEstimator):
         features = self._features(X)
         return self.svc_.decision_function(features)
 
-    def fast_gate(self) -> "FastContactGate":
+    def fast_gate(self) -> FastContactGate:
         """The allocation-light single-wrench decision path (see :class:`FastContactGate`)."""
         return FastContactGate(self)
 
@@ -118,9 +123,9 @@ class FastContactGate:
         self._max_norm = float(np.max(np.linalg.norm(self.support_vectors, axis=1)))
         assert NORMALISED_COMPONENTS == (0, 1, 3, 4)
 
-    def decision(self, wrench: ArrayLike) -> float:
+    def decision(self, wrench: Wrench) -> float:
         """SVM decision value for one wrench ``[Fx, Fy, Fz, Mx, My, Mz]`` (> 0: ``classes[1]``)."""
-        fx, fy, _, mx, my, _ = wrench  # type: ignore[misc]
+        fx, fy, _, mx, my, _ = wrench
         ifx, ify, imx, imy = self._inverse
         a = fx * ifx
         b = fy * ify
@@ -136,10 +141,10 @@ class FastContactGate:
         kernel = np.exp(self._scaled_vectors @ np.array((x0, x1)))
         return math.exp(-gamma * norm_sq) * float(self._weights @ kernel) + self.intercept
 
-    def __call__(self, wrench: ArrayLike) -> int:
+    def __call__(self, wrench: Wrench) -> int:
         """The label for one wrench: ``classes[1]`` when the decision is > 0, else ``classes[0]``."""
         return self.classes[1] if self.decision(wrench) > 0.0 else self.classes[0]
 
-    def advance(self, wrench: ArrayLike) -> bool:
+    def advance(self, wrench: Wrench) -> bool:
         """True when the label is :data:`ADVANCE` (1)."""
         return self(wrench) == ADVANCE

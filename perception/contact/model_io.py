@@ -27,7 +27,11 @@ from perception.boundedio import read_bytes, short
 from perception.contact.classifier import ContactClassifier, FastContactGate
 from perception.errors import ModelFileError
 from perception.limits import (
-    MAX_ABS_VALUE, MAX_MODEL_BYTES, MAX_MODEL_MEMBERS, MAX_MODEL_UNCOMPRESSED_BYTES, MAX_SUPPORT_VECTORS,
+    MAX_ABS_VALUE,
+    MAX_MODEL_BYTES,
+    MAX_MODEL_MEMBERS,
+    MAX_MODEL_UNCOMPRESSED_BYTES,
+    MAX_SUPPORT_VECTORS,
 )
 
 #: types beyond skops's defaults that a contact-model file may contain
@@ -85,7 +89,8 @@ def _check_archive(file: Path, data: bytes) -> None:
     try:
         archive = zipfile.ZipFile(io.BytesIO(data))
     except (zipfile.BadZipFile, OSError, ValueError):
-        raise ModelFileError(f"{file}: not a skops model file (expected a zip archive written by skops.io.dump)") from None
+        raise ModelFileError(f"{file}: not a skops model file "
+                             "(expected a zip archive written by skops.io.dump)") from None
     members = archive.infolist()
     if len(members) > MAX_MODEL_MEMBERS:
         raise ModelFileError(f"{file}: {len(members)} members in the archive, at most {MAX_MODEL_MEMBERS}")
@@ -113,7 +118,8 @@ def check_contact_model(model: Any, source: str = "model") -> None:
         return ModelFileError(f"{source}: field '{field}': {message}")
 
     if not isinstance(model, ContactClassifier):
-        raise ModelFileError(f"{source}: expected a ContactClassifier, found a {type(model).__module__}.{type(model).__name__}")
+        raise ModelFileError(f"{source}: expected a ContactClassifier, "
+                             f"found a {type(model).__module__}.{type(model).__name__}")
     state = vars(model)
     for name in ("normalizers_", "svc_", "classes_", "n_features_in_"):
         if name not in state:
@@ -125,9 +131,11 @@ def check_contact_model(model: Any, source: str = "model") -> None:
     normalizers = _float_array(state["normalizers_"], (4,), "normalizers_", fail, finite=False)
     for index, (name, value) in enumerate(zip(NORMALIZER_NAMES, normalizers.tolist())):
         if not (math.isfinite(value) and 0.0 < value <= MAX_ABS_VALUE):
-            raise fail(f"normalizers_[{index}]", f"{name} must be a finite number in (0, {MAX_ABS_VALUE:g}], got {value!r}")
+            raise fail(f"normalizers_[{index}]",
+                       f"{name} must be a finite number in (0, {MAX_ABS_VALUE:g}], got {value!r}")
     if state["n_features_in_"] != 6:
-        raise fail("n_features_in_", f"expected 6 (a wrench: Fx, Fy, Fz, Mx, My, Mz), got {short(state['n_features_in_'])}")
+        raise fail("n_features_in_",
+                   f"expected 6 (a wrench: Fx, Fy, Fz, Mx, My, Mz), got {short(state['n_features_in_'])}")
     classes = np.asarray(state["classes_"])
     if classes.shape != (2,) or classes.tolist() != [0, 1]:
         raise fail("classes_", f"expected the labels [0, 1] (jammed, advance), got {short(classes.tolist())}")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -65,7 +66,8 @@ class TrainingReport:
         (tn, fp), (fn, tp) = self.confusion.tolist()
         folds = ", ".join(f"{a:.3f}" for a in self.fold_accuracy)
         return (
-            f"samples: {self.samples} (label 0 jammed: {self.class_counts.get(0, 0)}, label 1 advance: {self.class_counts.get(1, 0)})\n"
+            f"samples: {self.samples} (label 0 jammed: {self.class_counts.get(0, 0)}, "
+            f"label 1 advance: {self.class_counts.get(1, 0)})\n"
             f"{self.folds}-fold stratified CV accuracy{' (folds keep each episode whole)' if self.grouped else ''}: "
             f"{self.cv_accuracy:.3f} (folds: {folds})\n"
             + (f"  ungrouped stratified CV, for comparison (optimistic): {self.sample_cv_accuracy:.3f}\n"
@@ -129,16 +131,16 @@ def train_contact_classifier(
         cv_accuracy=float(np.mean(predicted == y)),
         confusion=confusion_matrix(y, predicted, labels=[0, 1]),
         train_accuracy=float(model.score(X, y)),
-        support_vectors=int(len(model.svc_.support_vectors_)),
+        support_vectors=len(model.svc_.support_vectors_),
         grouped=groups is not None,
         sample_cv_accuracy=sample_cv,
     )
 
 
-def train_contact_csv(path: str | Path, **options: object) -> TrainingReport:
+def train_contact_csv(path: str | Path, **options: Any) -> TrainingReport:
     """:func:`train_contact_classifier` on the samples of a CSV file (see the module docstring)."""
     wrenches, labels = load_contact_csv(path)
-    return train_contact_classifier(wrenches, labels, **options)  # type: ignore[arg-type]
+    return train_contact_classifier(wrenches, labels, **options)
 
 
 def load_contact_csv(path: str | Path) -> tuple[FloatArray, NDArray[np.int64]]:
@@ -168,5 +170,6 @@ def save_contact_csv(path: str | Path, wrenches: ArrayLike, labels: ArrayLike) -
     """Write wrenches (N, 6) and labels (N,) in the CSV format above."""
     X = as_wrenches(wrenches)
     y = np.asarray(labels).reshape(-1)
-    lines = [",".join(CSV_COLUMNS)] + [",".join([*(f"{v:.6g}" for v in row), str(int(label))]) for row, label in zip(X, y)]
+    lines = [",".join(CSV_COLUMNS)]
+    lines += [",".join([*(f"{v:.6g}" for v in row), str(int(label))]) for row, label in zip(X, y)]
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -9,9 +9,9 @@ from perception.tag.roi import roi_from_prediction
 from perception.tag.types import TagDetection, TagGeometry, TemplateMatch
 
 __all__ = [
+    "FEATURE_DETECTORS",
     "ArucoTagDetector",
     "CoverTilt",
-    "FEATURE_DETECTORS",
     "FeatureTagDetector",
     "PortEstimate",
     "Spread",

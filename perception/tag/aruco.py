@@ -35,7 +35,8 @@ def aruco_dictionary(name: str) -> cv2.aruco.Dictionary:
     """A predefined dictionary by name, e.g. ``"DICT_4X4_50"``."""
     key = name.upper()
     if not key.startswith("DICT_") or not hasattr(cv2.aruco, key):
-        raise InvalidInput(f"aruco dictionary: unknown name {name!r} (e.g. DICT_4X4_50, DICT_6X6_250, DICT_APRILTAG_36h11)")
+        raise InvalidInput(f"aruco dictionary: unknown name {name!r} "
+                           "(e.g. DICT_4X4_50, DICT_6X6_250, DICT_APRILTAG_36h11)")
     return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, key))
 
 
@@ -78,7 +79,7 @@ class ArucoTagDetector:
         parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         self._detector = cv2.aruco.ArucoDetector(self._dictionary, parameters)
         self._template_size_px = (_MARKER_TEMPLATE_PX, _MARKER_TEMPLATE_PX)
-        self._pad_px = max(2, int(round(quiet_zone_bits * _MARKER_TEMPLATE_PX / (self._dictionary.markerSize + 2))))
+        self._pad_px = max(2, round(quiet_zone_bits * _MARKER_TEMPLATE_PX / (self._dictionary.markerSize + 2)))
         self._tag2marker = np.eye(4)
         self._tag2marker[:2, 3] = -np.asarray(marker_offset_mm, dtype=np.float64) / 1000.0
         self._refine = refine
@@ -89,7 +90,8 @@ class ArucoTagDetector:
 
     def marker_image(self, marker_id: int, side_px: int = _MARKER_TEMPLATE_PX) -> NDArray[np.uint8]:
         """The marker as printed (black square edge to edge), uint8, shape (side_px, side_px)."""
-        return cv2.aruco.generateImageMarker(self._dictionary, marker_id, side_px, borderBits=1)
+        marker = cv2.aruco.generateImageMarker(self._dictionary, marker_id, side_px, borderBits=1)
+        return np.asarray(marker, dtype=np.uint8)
 
     def detect(
         self,
@@ -109,7 +111,8 @@ class ArucoTagDetector:
         region = grey if box is None else grey[box[1]:box[3], box[0]:box[2]]
         corners_list, ids, _ = self._detector.detectMarkers(region)
         if ids is None or len(ids) == 0:
-            raise TagNotFound(NotFoundReason.NO_MARKER, f"no {self.dictionary_name} marker in the {'region of interest' if box else 'image'}")
+            where = "region of interest" if box else "image"
+            raise TagNotFound(NotFoundReason.NO_MARKER, f"no {self.dictionary_name} marker in the {where}")
         found = [int(i) for i in np.asarray(ids).ravel()]
         if self.marker_id is not None and self.marker_id not in found:
             raise TagNotFound(NotFoundReason.NO_MARKER, f"marker id {self.marker_id} not seen (found ids {found})")
@@ -117,7 +120,8 @@ class ArucoTagDetector:
         marker_id = found[index]
         corners = np.asarray(corners_list[index], dtype=np.float64).reshape(4, 2) + np.array([x0, y0])
         template_corners = template_corners_px(self._template_size_px)
-        homography = cv2.getPerspectiveTransform(template_corners.astype(np.float32), corners.astype(np.float32)).astype(np.float64)
+        homography = cv2.getPerspectiveTransform(template_corners.astype(np.float32),
+                                                 corners.astype(np.float32)).astype(np.float64)
         check_homography(homography, self._template_size_px)
         match = TemplateMatch(homography, corners, 4, 4, 0.0, False, roi_px=box,
                               template_points_px=template_corners, image_points_px=corners)
@@ -129,8 +133,9 @@ class ArucoTagDetector:
                 refined_h = refined.homography @ np.linalg.inv(from_padded)
                 refined_h /= refined_h[2, 2]
                 refined_corners = check_homography(refined_h, self._template_size_px)
-                match = TemplateMatch(refined_h, refined_corners, 4, 4, transfer_rms_px(refined_h, template_corners, corners),
-                                      True, refined.correlation, box, template_points_px=template_corners, image_points_px=corners)
+                transfer = transfer_rms_px(refined_h, template_corners, corners)
+                match = TemplateMatch(refined_h, refined_corners, 4, 4, transfer, True, refined.correlation, box,
+                                      template_points_px=template_corners, image_points_px=corners)
         detection = self._pose(match, camera, self.name, marker_id)
         if np.any(self._tag2marker[:2, 3] != 0.0):
             detection = replace(detection, tag2camera=detection.tag2camera @ self._tag2marker)
@@ -139,7 +144,8 @@ class ArucoTagDetector:
     def _refiner_for(self, marker_id: int) -> EccRefiner:
         """ECC against the marker inside its white quiet zone."""
         if marker_id not in self._refiners:
-            padded = cv2.copyMakeBorder(self.marker_image(marker_id), self._pad_px, self._pad_px, self._pad_px, self._pad_px,
-                                        cv2.BORDER_CONSTANT, value=255)
-            self._refiners[marker_id] = EccRefiner(padded)
+            pad = self._pad_px
+            marker = self.marker_image(marker_id)
+            padded = cv2.copyMakeBorder(marker, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=255)
+            self._refiners[marker_id] = EccRefiner(np.asarray(padded, dtype=np.uint8))
         return self._refiners[marker_id]

@@ -9,6 +9,8 @@ pose is returned that fails the checks.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -20,6 +22,9 @@ from perception.tag.matcher import TemplateMatcher
 from perception.tag.roi import Box, box_around_points, clip_box, search_box
 from perception.tag.types import TagDetection, TagGeometry, TemplateMatch
 from perception.tag.undistort import Undistorter
+
+#: the EV charging-port label, 34 x 24 mm (an immutable default)
+DEFAULT_GEOMETRY = TagGeometry()
 
 FloatArray = NDArray[np.float64]
 
@@ -50,7 +55,7 @@ class FeatureTagDetector:
     def __init__(
         self,
         template: NDArray[np.uint8],
-        geometry: TagGeometry = TagGeometry(),
+        geometry: TagGeometry = DEFAULT_GEOMETRY,
         detector: str = "sift",
         search_scale: float = 0.5,
         roi_margin_fraction: float = 0.5,
@@ -58,10 +63,10 @@ class FeatureTagDetector:
         max_reprojection_error_px: float = 2.5,
         grid_points_per_side: int = 7,
         max_rotation_std_deg: float = 0.5,
-        **matcher_options: object,
+        **matcher_options: Any,
     ) -> None:
         self.geometry = geometry
-        self.matcher = TemplateMatcher(as_grey(template, "template"), detector=detector, **matcher_options)  # type: ignore[arg-type]
+        self.matcher = TemplateMatcher(as_grey(template, "template"), detector=detector, **matcher_options)
         self.name = self.matcher.detector_name
         self.search_scale = search_scale
         self.roi_margin_fraction = roi_margin_fraction

@@ -34,7 +34,8 @@ class PoseFromHomography:
     """
 
     def __init__(self, geometry: TagGeometry, template_size_px: tuple[int, int], max_reprojection_error_px: float,
-                 grid_points_per_side: int = 7, require_refinement: bool = True, max_rotation_std_deg: float = 0.5) -> None:
+                 grid_points_per_side: int = 7, require_refinement: bool = True,
+                 max_rotation_std_deg: float = 0.5) -> None:
         self.geometry = geometry
         self.require_refinement = require_refinement
         self.max_rotation_std_deg = max_rotation_std_deg
@@ -42,14 +43,17 @@ class PoseFromHomography:
         self.max_reprojection_error_px = max_reprojection_error_px
         self._template_to_tag_m = template_to_tag_m(template_size_px, geometry.size_mm)
         grid_m = geometry.grid_m(grid_points_per_side)
-        self._grid_template_px = apply_homography(np.linalg.inv(self._template_to_tag_m), grid_m[:, :2])
+        to_template = np.asarray(np.linalg.inv(self._template_to_tag_m), dtype=np.float64)
+        self._grid_template_px = apply_homography(to_template, grid_m[:, :2])
 
     def tag_points_m(self, template_points_px: FloatArray) -> FloatArray:
         """Template pixels (N, 2) -> tag-plane points (N, 3), metres."""
-        planar = apply_homography(self._template_to_tag_m, np.asarray(template_points_px, dtype=np.float64).reshape(-1, 2))
+        points = np.asarray(template_points_px, dtype=np.float64).reshape(-1, 2)
+        planar = apply_homography(self._template_to_tag_m, points)
         return np.column_stack([planar, np.zeros(len(planar))])
 
-    def __call__(self, match: TemplateMatch, camera: CameraIntrinsics, detector: str, marker_id: int | None = None) -> TagDetection:
+    def __call__(self, match: TemplateMatch, camera: CameraIntrinsics, detector: str,
+                 marker_id: int | None = None) -> TagDetection:
         if self.require_refinement and not match.refined:
             raise TagNotFound(
                 NotFoundReason.REFINEMENT_FAILED,
@@ -67,13 +71,15 @@ class PoseFromHomography:
                 f"homography: RMS {pose.rms_px:.2f} px > {self.max_reprojection_error_px:.2f} px "
                 "(wrong match, wrong tag size or wrong intrinsics)",
             )
-        camera_points = self.tag_points_m(match.template_points_px) @ pose.object2camera[:3, :3].T + pose.object2camera[:3, 3]
+        rotation, translation = pose.object2camera[:3, :3], pose.object2camera[:3, 3]
+        camera_points = self.tag_points_m(match.template_points_px) @ rotation.T + translation
         projected = camera_points @ camera.camera_matrix_px.T
         projected = projected[:, :2] / projected[:, 2:3]
         rms = float(np.sqrt(np.mean(np.sum((projected - match.image_points_px) ** 2, axis=1))))
         limit = self.max_reprojection_error_px / match.feature_scale
         if rms > limit:
-            raise TagNotFound(NotFoundReason.REPROJECTION_ERROR, f"RMS reprojection error of the measured points {rms:.2f} px > {limit:.2f} px")
+            raise TagNotFound(NotFoundReason.REPROJECTION_ERROR,
+                              f"RMS reprojection error of the measured points {rms:.2f} px > {limit:.2f} px")
         count = len(match.image_points_px)
         sigma_px = max(rms * np.sqrt(2 * count / max(2 * count - 6, 1)), 0.1)  # unbiased: 6 pose parameters fitted
         position_std_mm, rotation_std_deg = pose_std(

@@ -40,7 +40,7 @@ class Spread:
     max: float
 
     @classmethod
-    def of(cls, values: Sequence[float]) -> "Spread":
+    def of(cls, values: Sequence[float]) -> Spread:
         if len(values) == 0:
             return cls(float("nan"), float("nan"), float("nan"))
         array = np.asarray(values, dtype=np.float64)

@@ -30,7 +30,7 @@ class Features:
     def __len__(self) -> int:
         return int(self.points_px.shape[0])
 
-    def shifted(self, offset_px: tuple[float, float]) -> "Features":
+    def shifted(self, offset_px: tuple[float, float]) -> Features:
         """The same features with ``offset_px`` (dx, dy) added to the positions."""
         return Features(self.points_px + np.asarray(offset_px, dtype=np.float64), self.descriptors)
 
@@ -47,9 +47,9 @@ def create_feature_detector(name: str, max_features: int | None = None) -> cv2.F
     """
     key = name.lower()
     if key == "sift":
-        return cv2.SIFT_create(nfeatures=max_features or 0)
+        return cv2.SIFT.create(nfeatures=max_features or 0)
     if key == "orb":
-        return cv2.ORB_create(nfeatures=max_features or 1500)
+        return cv2.ORB.create(nfeatures=max_features or 1500)
     if key == "akaze":
         if hasattr(cv2, "AKAZE_create"):
             return cv2.AKAZE_create()
@@ -68,7 +68,8 @@ def descriptor_norm(name: str) -> int:
     return cv2.NORM_L2 if name.lower() == "sift" else cv2.NORM_HAMMING
 
 
-def detect_features(detector: cv2.Feature2D, image: NDArray[np.uint8], mask: NDArray[np.uint8] | None = None) -> Features:
+def detect_features(detector: cv2.Feature2D, image: NDArray[np.uint8],
+                    mask: NDArray[np.uint8] | None = None) -> Features:
     """Detect and describe keypoints of a grey uint8 image."""
     keypoints, descriptors = detector.detectAndCompute(image, mask)
     if descriptors is None or not keypoints:

@@ -55,7 +55,8 @@ def fit_homography(
     """
     count = len(template_points_px)
     if count < max(4, min_inliers):
-        raise TagNotFound(NotFoundReason.TOO_FEW_MATCHES, f"{count} ratio-test matches, need at least {max(4, min_inliers)}")
+        raise TagNotFound(NotFoundReason.TOO_FEW_MATCHES,
+                          f"{count} ratio-test matches, need at least {max(4, min_inliers)}")
     homography, mask = cv2.findHomography(
         template_points_px.astype(np.float32), image_points_px.astype(np.float32), cv2.RANSAC,
         threshold_px, maxIters=max_iterations, confidence=confidence,
@@ -64,7 +65,8 @@ def fit_homography(
         raise TagNotFound(NotFoundReason.DEGENERATE_HOMOGRAPHY, f"RANSAC found no homography among {count} matches")
     inliers = mask.ravel().astype(bool)
     if int(inliers.sum()) < min_inliers:
-        raise TagNotFound(NotFoundReason.TOO_FEW_INLIERS, f"{int(inliers.sum())} of {count} matches are RANSAC inliers, need {min_inliers}")
+        raise TagNotFound(NotFoundReason.TOO_FEW_INLIERS,
+                          f"{int(inliers.sum())} of {count} matches are RANSAC inliers, need {min_inliers}")
     # least-squares refit on the inliers only (findHomography's own refinement uses them too;
     # this keeps the result independent of the RANSAC draw for well-conditioned data)
     refit, _ = cv2.findHomography(template_points_px[inliers], image_points_px[inliers], 0)
@@ -111,7 +113,8 @@ def check_homography(
     turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(edges, -1, axis=0)[:, 0]
     if not np.all(turns > 0):
         raise reject("corner quadrilateral is mirrored or not convex")
-    area = 0.5 * float(np.sum(image_corners[:, 0] * np.roll(image_corners[:, 1], -1) - np.roll(image_corners[:, 0], -1) * image_corners[:, 1]))
+    x, y = image_corners[:, 0], image_corners[:, 1]
+    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
     if area < min_area_px:
         raise reject(f"tag covers {area:.0f} px^2, need at least {min_area_px:.0f} px^2")
     centre = np.array(template_size_px, dtype=np.float64) / 2.0

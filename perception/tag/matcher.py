@@ -11,7 +11,12 @@ from numpy.typing import NDArray
 from perception.errors import InvalidInput, NotFoundReason, TagNotFound
 from perception.images import as_grey
 from perception.tag.features import (
-    DEFAULT_RATIO, Features, create_feature_detector, descriptor_norm, detect_features, ratio_matches,
+    DEFAULT_RATIO,
+    Features,
+    create_feature_detector,
+    descriptor_norm,
+    detect_features,
+    ratio_matches,
 )
 from perception.tag.homography import apply_homography, check_homography, fit_homography, transfer_rms_px
 from perception.tag.refine import EccRefiner
@@ -21,7 +26,8 @@ from perception.tag.types import TemplateMatch
 FloatArray = NDArray[np.float64]
 
 
-def affine_views(template: NDArray[np.uint8], tilts: tuple[float, ...]) -> list[tuple[FloatArray, NDArray[np.uint8], NDArray[np.uint8]]]:
+def affine_views(template: NDArray[np.uint8],
+                 tilts: tuple[float, ...]) -> list[tuple[FloatArray, NDArray[np.uint8], NDArray[np.uint8]]]:
     """Simulated oblique views of the template (ASIFT, Morel & Yu 2009).
 
     For each tilt t, longitudes phi = 0, 72/t, ... < 180 degrees: rotate by phi, blur along x
@@ -40,13 +46,15 @@ def affine_views(template: NDArray[np.uint8], tilts: tuple[float, ...]) -> list[
             rotation[:, 2] = -rotated.min(axis=0)
             size = np.ceil(rotated.max(axis=0) - rotated.min(axis=0)).astype(int)
             view = cv2.warpAffine(template, rotation, (int(size[0]), int(size[1])), flags=cv2.INTER_LINEAR)
-            mask = cv2.warpAffine(np.full_like(template, 255), rotation, (int(size[0]), int(size[1])), flags=cv2.INTER_NEAREST)
+            mask = cv2.warpAffine(np.full_like(template, 255), rotation, (int(size[0]), int(size[1])),
+                                  flags=cv2.INTER_NEAREST)
             view = cv2.GaussianBlur(view, (0, 0), sigmaX=0.8 * np.sqrt(tilt * tilt - 1.0), sigmaY=0.01)
             new_size = (max(1, int(size[0] / tilt)), int(size[1]))
             view = cv2.resize(view, new_size, interpolation=cv2.INTER_LINEAR)
             mask = cv2.erode(cv2.resize(mask, new_size, interpolation=cv2.INTER_NEAREST), np.ones((5, 5), np.uint8))
             compress = np.diag([new_size[0] / size[0], 1.0, 1.0])
-            views.append((compress @ np.vstack([rotation, [0.0, 0.0, 1.0]]), view, mask))
+            views.append((compress @ np.vstack([rotation, [0.0, 0.0, 1.0]]), np.asarray(view, dtype=np.uint8),
+                          np.asarray(mask, dtype=np.uint8)))
     return views
 
 
@@ -57,14 +65,16 @@ def _features_padded(detector: cv2.Feature2D, image: NDArray[np.uint8], mask: ND
     """Features of ``image`` set in a flat grey surround, so that detectors with a wide border
     exclusion (ORB drops keypoints within 31 px of the image edge) still cover its rim."""
     fill = int(np.median(np.concatenate([image[0], image[-1], image[:, 0], image[:, -1]])))
-    padded = cv2.copyMakeBorder(image, _PAD_PX, _PAD_PX, _PAD_PX, _PAD_PX, cv2.BORDER_CONSTANT, value=fill)
-    padded_mask = cv2.copyMakeBorder(mask, _PAD_PX, _PAD_PX, _PAD_PX, _PAD_PX, cv2.BORDER_CONSTANT, value=0)
+    pad = _PAD_PX
+    padded = np.asarray(cv2.copyMakeBorder(image, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=fill), dtype=np.uint8)
+    padded_mask = np.asarray(cv2.copyMakeBorder(mask, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0), dtype=np.uint8)
     feats = detect_features(detector, padded, padded_mask)
     return Features(feats.points_px - _PAD_PX, feats.descriptors)
 
 
 def template_features(
-    template: NDArray[np.uint8], detector_name: str, scales: tuple[float, ...] | None, affine_tilts: tuple[float, ...] = ()
+    template: NDArray[np.uint8], detector_name: str, scales: tuple[float, ...] | None,
+    affine_tilts: tuple[float, ...] = (),
 ) -> Features:
     """Template features at several resolutions and simulated tilts, in full-template pixels."""
     if scales is None:
@@ -75,8 +85,10 @@ def template_features(
         for scale in scales:
             level, level_mask = view, mask
             if scale != 1.0:
-                level = cv2.resize(view, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
-                level_mask = cv2.resize(mask, (level.shape[1], level.shape[0]), interpolation=cv2.INTER_NEAREST)
+                level = np.asarray(cv2.resize(view, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA),
+                                   dtype=np.uint8)
+                level_size = (level.shape[1], level.shape[0])
+                level_mask = np.asarray(cv2.resize(mask, level_size, interpolation=cv2.INTER_NEAREST), dtype=np.uint8)
             if min(level.shape) < 24:
                 continue
             feats = _features_padded(detector, level, level_mask)
@@ -84,7 +96,7 @@ def template_features(
                 continue
             factor = np.array([view.shape[1] / level.shape[1], view.shape[0] / level.shape[0]])
             in_view = (feats.points_px + 0.5) * factor - 0.5
-            points.append(apply_homography(np.linalg.inv(to_view), in_view))
+            points.append(apply_homography(np.asarray(np.linalg.inv(to_view), dtype=np.float64), in_view))
             descriptors.append(feats.descriptors)
     if not points:
         return Features(np.zeros((0, 2)), np.zeros((0, 0), np.float32))
@@ -144,7 +156,8 @@ class TemplateMatcher:
         self.min_coverage = min_coverage
         self.ransac_threshold_px = ransac_threshold_px
         self._detector = create_feature_detector(self.detector_name, max_features)
-        self.template_features: Features = template_features(self.template, self.detector_name, template_scales, affine_tilts)
+        self.template_features: Features = template_features(self.template, self.detector_name, template_scales,
+                                                             affine_tilts)
         self._matcher = cv2.BFMatcher(descriptor_norm(self.detector_name))
         self._refiner = EccRefiner(self.template) if refine else None
         if len(self.template_features) < min_inliers:
@@ -161,7 +174,8 @@ class TemplateMatcher:
         x0, y0 = (roi_px[0], roi_px[1]) if roi_px is not None else (0, 0)
         region = image if roi_px is None else image[roi_px[1]:roi_px[3], roi_px[0]:roi_px[2]]
         if scale != 1.0:
-            small = cv2.resize(region, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+            small = np.asarray(cv2.resize(region, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA),
+                               dtype=np.uint8)
             feats = detect_features(self._detector, small)
             sx = region.shape[1] / small.shape[1]
             sy = region.shape[0] / small.shape[0]
@@ -171,7 +185,8 @@ class TemplateMatcher:
             feats = detect_features(self._detector, region)
         return feats.shifted((x0, y0))
 
-    def locate(self, image: NDArray, roi_px: Box | None = None, scale: float = 1.0, coarse: bool = False) -> TemplateMatch:
+    def locate(self, image: NDArray, roi_px: Box | None = None, scale: float = 1.0,
+               coarse: bool = False) -> TemplateMatch:
         """Features -> ratio test -> RANSAC homography -> checks (no refinement).
 
         Args:
@@ -188,9 +203,11 @@ class TemplateMatcher:
         feats = self.image_features(grey, roi_px, scale)
         if len(feats) < min_inliers:
             where = "the region of interest" if roi_px is not None else "the image"
-            raise TagNotFound(NotFoundReason.NO_FEATURES, f"{len(feats)} {self.detector_name} keypoints in {where}, need {min_inliers}")
+            raise TagNotFound(NotFoundReason.NO_FEATURES,
+                              f"{len(feats)} {self.detector_name} keypoints in {where}, need {min_inliers}")
         template_points, image_points = ratio_matches(self._matcher, self.template_features, feats, self.ratio)
-        homography, inliers = fit_homography(template_points, image_points, self.ransac_threshold_px / scale, min_inliers)
+        threshold_px = self.ransac_threshold_px / scale
+        homography, inliers = fit_homography(template_points, image_points, threshold_px, min_inliers)
         corners = check_homography(homography, self.template_size_px)
         inlier_template, inlier_image = template_points[inliers], image_points[inliers]
         coverage = hull_coverage(inlier_template, self.template_size_px)

@@ -94,7 +94,8 @@ def tag2base_from_camera(tag2camera: ArrayLike, camera2flange: ArrayLike, flange
             @ as_transform(tag2camera, "tag2camera"))
 
 
-def locate_port(tag2camera: ArrayLike, camera2flange: ArrayLike, flange2base: ArrayLike, port2tag: ArrayLike) -> PortEstimate:
+def locate_port(tag2camera: ArrayLike, camera2flange: ArrayLike, flange2base: ArrayLike,
+                port2tag: ArrayLike) -> PortEstimate:
     """Tag and port poses in the base frame from one detection (cover closed).
 
     Args:

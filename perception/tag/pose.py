@@ -49,8 +49,9 @@ def _refined(object_points: FloatArray, image_points: FloatArray, rvec: FloatArr
              camera_matrix: FloatArray, dist_coeffs: FloatArray) -> tuple[FloatArray, FloatArray, float] | None:
     if not (np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
         return None
-    rvec, tvec = cv2.solvePnPRefineLM(object_points, image_points, camera_matrix, dist_coeffs,
-                                      rvec.copy(), tvec.copy(), _LM_CRITERIA)
+    refined_r, refined_t = cv2.solvePnPRefineLM(object_points, image_points, camera_matrix, dist_coeffs,
+                                                rvec.copy(), tvec.copy(), _LM_CRITERIA)
+    rvec, tvec = np.asarray(refined_r, dtype=np.float64), np.asarray(refined_t, dtype=np.float64)
     rotation, _ = cv2.Rodrigues(rvec)
     depths = (object_points @ rotation.T + tvec.reshape(1, 3))[:, 2]
     if np.any(depths <= 0):
@@ -83,7 +84,8 @@ def solve_planar_pose(
     try:
         ok, rvec, tvec = cv2.solvePnP(obj, img, camera_matrix_px, dist, flags=cv2.SOLVEPNP_EPNP)
         if ok:
-            refined = _refined(obj, img, rvec, tvec, camera_matrix_px, dist)
+            refined = _refined(obj, img, np.asarray(rvec, dtype=np.float64), np.asarray(tvec, dtype=np.float64),
+                               camera_matrix_px, dist)
             if refined is not None:
                 candidates["epnp+lm"] = refined
     except cv2.error:
@@ -92,7 +94,8 @@ def solve_planar_pose(
         count, rvecs, tvecs, _ = cv2.solvePnPGeneric(obj, img, camera_matrix_px, dist, flags=cv2.SOLVEPNP_IPPE)
         best: tuple[FloatArray, FloatArray, float] | None = None
         for index in range(count):
-            refined = _refined(obj, img, rvecs[index], tvecs[index], camera_matrix_px, dist)
+            refined = _refined(obj, img, np.asarray(rvecs[index], dtype=np.float64),
+                               np.asarray(tvecs[index], dtype=np.float64), camera_matrix_px, dist)
             if refined is not None and (best is None or refined[2] < best[2]):
                 best = refined
         if best is not None:

@@ -26,6 +26,8 @@ from numpy.typing import NDArray
 from perception.tag.homography import apply_homography, template_corners_px
 
 FloatArray = NDArray[np.float64]
+#: "no mask" for findTransformECC: an empty array, as OpenCV's noArray (every pixel counts)
+_NO_MASK = np.empty((0, 0), np.uint8)
 
 
 @dataclass(frozen=True)
@@ -44,7 +46,8 @@ def _level_transform(level_size: tuple[int, int], full_size: tuple[int, int]) ->
 
 
 def _quad_area(corners: FloatArray) -> float:
-    return 0.5 * abs(float(np.sum(corners[:, 0] * np.roll(corners[:, 1], -1) - np.roll(corners[:, 0], -1) * corners[:, 1])))
+    x, y = corners[:, 0], corners[:, 1]
+    return 0.5 * abs(float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)))
 
 
 class EccRefiner:
@@ -89,7 +92,7 @@ class EccRefiner:
             if min(level.shape) < 48:
                 break
             size = (max(1, round(level.shape[1] / np.sqrt(2))), max(1, round(level.shape[0] / np.sqrt(2))))
-            level = cv2.resize(level, size, interpolation=cv2.INTER_AREA)
+            level = np.asarray(cv2.resize(level, size, interpolation=cv2.INTER_AREA), dtype=np.uint8)
 
     def _template_for(self, image_area_px: float) -> tuple[NDArray[np.float32], FloatArray]:
         """The blurred, inset template level for a tag of ``image_area_px`` and its map to the template."""
@@ -100,7 +103,10 @@ class EccRefiner:
             else:
                 break
         level_px_per_image_px = float(np.sqrt(chosen.size / max(image_area_px, 1.0)))
-        blurred = cv2.GaussianBlur(chosen, (0, 0), self.blur_sigma_px * level_px_per_image_px) if self.blur_sigma_px > 0 else chosen
+        blurred = chosen
+        if self.blur_sigma_px > 0:
+            blurred = np.asarray(cv2.GaussianBlur(chosen, (0, 0), self.blur_sigma_px * level_px_per_image_px),
+                                 dtype=np.float32)
         inset = int(np.ceil(self.inset_px * level_px_per_image_px))
         inset = min(inset, (min(chosen.shape) - 8) // 2)
         cropped = blurred[inset:chosen.shape[0] - inset, inset:chosen.shape[1] - inset]
@@ -127,16 +133,17 @@ class EccRefiner:
             return None
         crop = image[y0:y1, x0:x1].astype(np.float32)
         if self.blur_sigma_px > 0:
-            crop = cv2.GaussianBlur(crop, (0, 0), self.blur_sigma_px)
+            crop = np.asarray(cv2.GaussianBlur(crop, (0, 0), self.blur_sigma_px), dtype=np.float32)
         to_crop = np.array([[1.0, 0.0, -x0], [0.0, 1.0, -y0], [0.0, 0.0, 1.0]])
         warp = (to_crop @ homography @ to_template).astype(np.float32)
         warp /= warp[2, 2]
         criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, self.iterations, self.epsilon)
         try:
-            correlation, warp = cv2.findTransformECC(template, crop, warp, cv2.MOTION_HOMOGRAPHY, criteria, None, 1)
+            correlation, found = cv2.findTransformECC(template, crop, warp, cv2.MOTION_HOMOGRAPHY, criteria,
+                                                      _NO_MASK, 1)
         except cv2.error:
             return None
-        refined = np.linalg.inv(to_crop) @ warp.astype(np.float64) @ np.linalg.inv(to_template)
+        refined = np.linalg.inv(to_crop) @ np.asarray(found, dtype=np.float64) @ np.linalg.inv(to_template)
         if not np.all(np.isfinite(refined)) or abs(refined[2, 2]) < 1e-12:
             return None
         refined /= refined[2, 2]

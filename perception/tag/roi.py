@@ -22,9 +22,11 @@ def clip_box(box_px: ArrayLike, image_size_px: tuple[int, int], min_side_px: int
     """
     x0, y0, x1, y1 = (float(v) for v in np.asarray(box_px, dtype=np.float64).reshape(4))
     width, height = image_size_px
-    clipped = (int(max(0, np.floor(x0))), int(max(0, np.floor(y0))), int(min(width, np.ceil(x1))), int(min(height, np.ceil(y1))))
+    clipped = (int(max(0, np.floor(x0))), int(max(0, np.floor(y0))),
+               int(min(width, np.ceil(x1))), int(min(height, np.ceil(y1))))
     if clipped[2] - clipped[0] < min_side_px or clipped[3] - clipped[1] < min_side_px:
-        raise TagNotFound(NotFoundReason.OUTSIDE_IMAGE, f"region of interest {tuple(round(v, 1) for v in (x0, y0, x1, y1))} "
+        box = tuple(round(v, 1) for v in (x0, y0, x1, y1))
+        raise TagNotFound(NotFoundReason.OUTSIDE_IMAGE, f"region of interest {box} "
                           f"leaves less than {min_side_px} px inside the {width}x{height} image")
     return clipped
 

@@ -2,10 +2,10 @@
 
 A view is rendered by warping a tag template into a pinhole camera image: the template is
 mapped onto the tag plane (template pixel centre (u, v) in OpenCV coordinates <-> tag point
-((u + 0.5) * sx, (v + 0.5) * sy, 0), with ``sx = tag_width / template_width_px``), projected with ``K [r1 r2 t]``, rendered at 3x
-resolution and area-averaged down (so edges are anti-aliased as a real sensor would), blurred
-and given Gaussian noise. The returned truth is ``tag2camera`` (4x4, metres) and the four
-corner pixels.
+((u + 0.5) * sx, (v + 0.5) * sy, 0), with ``sx = tag_width / template_width_px``), projected
+with ``K [r1 r2 t]``, rendered at 3x resolution and area-averaged down (so edges are
+anti-aliased as a real sensor would), blurred and given Gaussian noise. The returned truth is
+``tag2camera`` (4x4, metres) and the four corner pixels.
 """
 
 from __future__ import annotations
@@ -34,12 +34,13 @@ def make_tag_template(width_px: int = 340, height_px: int = 240, seed: int = 0) 
     rng = np.random.default_rng(seed)
     image = np.full((height_px, width_px), 235, np.uint8)
     scale = min(width_px, height_px) / 240.0
-    border = max(2, int(round(8 * scale)))
+    border = max(2, round(8 * scale))
     cv2.rectangle(image, (border, border), (width_px - 1 - border, height_px - 1 - border), 30, max(1, border // 2))
     for _ in range(18):
         kind = rng.integers(3)
         colour = int(rng.integers(0, 140))
-        centre = (int(rng.integers(border * 3, width_px - border * 3)), int(rng.integers(border * 3, height_px - border * 3)))
+        centre = (int(rng.integers(border * 3, width_px - border * 3)),
+                  int(rng.integers(border * 3, height_px - border * 3)))
         size = int(rng.integers(int(6 * scale), int(26 * scale)))
         if kind == 0:
             cv2.circle(image, centre, size, colour, -1 if rng.random() < 0.5 else 2, cv2.LINE_AA)
@@ -52,7 +53,8 @@ def make_tag_template(width_px: int = 340, height_px: int = 240, seed: int = 0) 
             cv2.fillPoly(image, [points.astype(np.int32)], colour, cv2.LINE_AA)
     words = ["EV", "CHG", "22kW", "TYPE2", "AC"]
     for index in range(4):
-        origin = (int(rng.integers(border * 3, width_px // 2)), int(rng.integers(int(40 * scale), height_px - border * 3)))
+        origin = (int(rng.integers(border * 3, width_px // 2)),
+                  int(rng.integers(int(40 * scale), height_px - border * 3)))
         text = words[int(rng.integers(len(words)))] + str(index)
         cv2.putText(image, text, origin, cv2.FONT_HERSHEY_SIMPLEX, 0.9 * scale, 20, max(1, int(2 * scale)), cv2.LINE_AA)
     return image
@@ -66,13 +68,15 @@ def make_background(image_size_px: tuple[int, int], rng: np.random.Generator) ->
     for _ in range(int(rng.integers(4, 10))):
         centre = (int(rng.integers(0, width)), int(rng.integers(0, height)))
         axes = (int(rng.integers(10, 120)), int(rng.integers(10, 120)))
-        cv2.ellipse(image, centre, axes, float(rng.uniform(0, 180)), 0, 360, float(rng.uniform(20, 230)), -1, cv2.LINE_AA)
+        angle, shade = float(rng.uniform(0, 180)), float(rng.uniform(20, 230))
+        cv2.ellipse(image, centre, axes, angle, 0, 360, shade, -1, cv2.LINE_AA)
     image = cv2.GaussianBlur(image, (0, 0), 1.5)
     return np.clip(image, 0, 255).astype(np.uint8)
 
 
 def template_to_image_homography(
-    camera: CameraIntrinsics, tag2camera: FloatArray, template_size_px: tuple[int, int], tag_size_mm: tuple[float, float]
+    camera: CameraIntrinsics, tag2camera: FloatArray, template_size_px: tuple[int, int],
+    tag_size_mm: tuple[float, float],
 ) -> FloatArray:
     """Homography (3x3) taking template pixels to image pixels for a tag at ``tag2camera`` (m)."""
     scale = template_to_tag_m(template_size_px, tag_size_mm)
@@ -119,9 +123,9 @@ def render_tag_view(
     canvas = cv2.resize(base, (width * s, height * s), interpolation=cv2.INTER_LINEAR)
     cv2.warpPerspective(template, to_super @ homography, (width * s, height * s), dst=canvas,
                         flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_TRANSPARENT)
-    image = cv2.resize(canvas, (width, height), interpolation=cv2.INTER_AREA).astype(np.float32)
+    image = np.asarray(cv2.resize(canvas, (width, height), interpolation=cv2.INTER_AREA), dtype=np.float32)
     if blur_sigma_px > 0:
-        image = cv2.GaussianBlur(image, (0, 0), blur_sigma_px)
+        image = np.asarray(cv2.GaussianBlur(image, (0, 0), blur_sigma_px), dtype=np.float32)
     if noise_sigma > 0:
         image = image + rng.normal(0.0, noise_sigma, image.shape).astype(np.float32)
     corners = apply_homography(homography, template_corners_px((template.shape[1], template.shape[0])))
@@ -188,4 +192,6 @@ def distort_image(ideal: NDArray[np.uint8], camera: CameraIntrinsics) -> NDArray
     width, height = camera.image_size_px
     grid = np.stack(np.meshgrid(np.arange(width, dtype=np.float64), np.arange(height, dtype=np.float64)), axis=-1)
     ideal_positions = camera.undistort_pixels(grid.reshape(-1, 2)).reshape(height, width, 2).astype(np.float32)
-    return cv2.remap(ideal, ideal_positions[..., 0], ideal_positions[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    distorted = cv2.remap(ideal, ideal_positions[..., 0], ideal_positions[..., 1], cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_REPLICATE)
+    return np.asarray(distorted, dtype=np.uint8)

@@ -33,7 +33,7 @@ class TagGeometry:
             raise InvalidInput(f"tag size must be positive, got {self.width_mm} x {self.height_mm} mm")
 
     @classmethod
-    def parse(cls, text: str) -> "TagGeometry":
+    def parse(cls, text: str) -> TagGeometry:
         """Parse ``"34x24"`` (millimetres, width x height)."""
         parts = text.lower().replace("mm", "").split("x")
         try:
@@ -130,7 +130,8 @@ class TagDetection:
         """A search box (x0, y0, x1, y1) around these corners for the next frame, px."""
         low, high = self.corners_px.min(axis=0), self.corners_px.max(axis=0)
         margin = np.maximum((high - low) * margin_fraction, min_margin_px)
-        return (float(low[0] - margin[0]), float(low[1] - margin[1]), float(high[0] + margin[0]), float(high[1] + margin[1]))
+        return (float(low[0] - margin[0]), float(low[1] - margin[1]),
+                float(high[0] + margin[0]), float(high[1] + margin[1]))
 
     @property
     def distance_m(self) -> float:

@@ -34,4 +34,4 @@ class Undistorter:
             self._maps = camera.undistortion_maps()
             self._key = key
         assert self._maps is not None
-        return cv2.remap(grey, self._maps[0], self._maps[1], cv2.INTER_LINEAR)
+        return np.asarray(cv2.remap(grey, self._maps[0], self._maps[1], cv2.INTER_LINEAR), dtype=np.uint8)

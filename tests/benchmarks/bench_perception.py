@@ -28,7 +28,13 @@ from perception.geometry import matrix_from_rotvec_translation, pose_error
 from perception.images import list_images, load_image
 from perception.tag import ArucoTagDetector, FeatureTagDetector, evaluate_tag_accuracy
 from perception.tag.homography import apply_homography, template_corners_px
-from perception.tag.synthetic import make_background, make_tag_template, random_tag_pose, random_tag_views, render_tag_view
+from perception.tag.synthetic import (
+    make_background,
+    make_tag_template,
+    random_tag_pose,
+    random_tag_views,
+    render_tag_view,
+)
 
 REPO = Path(__file__).resolve().parents[2]
 REAL = REPO / "tests" / "data" / "real-images"  # OpenCV's samples (chessboard, box)
@@ -52,7 +58,8 @@ class FourCornerEpnp:
 
 
 def synthetic_accuracy(template: np.ndarray, count: int = 100) -> Rows:
-    print(f"\n-- synthetic tag views: {count} random views, f = 600 px, 640x480, tag 34x24 mm at 0.2 m, tilt <= 30 deg,")
+    print(f"\n-- synthetic tag views: {count} random views, f = 600 px, 640x480, tag 34x24 mm at 0.2 m, "
+          "tilt <= 30 deg,")
     print("   blur 0.6 px, noise 2 grey levels (errors: median / p95 / max)")
     views = random_tag_views(template, count, CAMERA, seed=101)
     images, truths, corners = [v.image for v in views], [v.tag2camera for v in views], [v.corners_px for v in views]
@@ -86,11 +93,13 @@ def synthetic_accuracy(template: np.ndarray, count: int = 100) -> Rows:
         print(f"{name:48s} detected {report.detected:3d}/{count}  pos mm {report.position_error_mm}  "
               f"rot deg {report.rotation_error_deg}  corners px {report.corner_error_px}")
     print(f"\n-- harder: {count} views at 0.3 m, tilt <= 45 deg, blur 1.0 px, noise 5 grey levels")
-    hard = random_tag_views(template, count, CAMERA, seed=202, distance_m=0.3, max_tilt_deg=45.0, blur_sigma_px=1.0, noise_sigma=5.0)
+    hard = random_tag_views(template, count, CAMERA, seed=202, distance_m=0.3, max_tilt_deg=45.0, blur_sigma_px=1.0,
+                            noise_sigma=5.0)
     for name, detector in [("default", FeatureTagDetector(template)),
                            ("default + affine_tilts=(1.41,) (ASIFT views)", FeatureTagDetector(template, affine_tilts=(np.sqrt(2.0),)))]:
         report = evaluate_tag_accuracy(detector, [v.image for v in hard], [v.tag2camera for v in hard], CAMERA, [v.corners_px for v in hard])
-        print(f"{name:48s} detected {report.detected:3d}/{count}  pos mm {report.position_error_mm}  rot deg {report.rotation_error_deg}"
+        print(f"{name:48s} detected {report.detected:3d}/{count}  pos mm {report.position_error_mm}  "
+              f"rot deg {report.rotation_error_deg}"
               + (f"  failures {report.failures}" if report.failures else ""))
     return rows
 
@@ -161,7 +170,8 @@ def graffiti() -> Rows:
         x0, y0, x1, y1 = crop
         detector = FeatureTagDetector(graf1[y0:y1, x0:x1], **options)
         for index in (2, 3):
-            truth = apply_homography(np.loadtxt(GRAF / f"H1to{index}p"), template_corners_px((x1 - x0, y1 - y0)) + [x0, y0])
+            corners = template_corners_px((x1 - x0, y1 - y0)) + np.array([x0, y0])
+            truth = apply_homography(np.loadtxt(GRAF / f"H1to{index}p"), corners)
             try:
                 match = detector.match(load_image(GRAF / f"graf{index}.png"))
                 errors = np.linalg.norm(match.corners_px - truth, axis=1)
@@ -190,7 +200,8 @@ def chessboard(photos: int) -> Rows:
 
 def hand_eye(trials: int = 30) -> Rows:
     print("\n-- hand-eye, synthetic: 9x6 board (25 mm), f = 600 px, corner noise 0.5 px, robot noise 0.1 mm / 0.02 deg")
-    print(f"   per axis, {trials} trials (median / p90 of the error against the truth; spread = implied board pose RMS)")
+    print(f"   per axis, {trials} trials (median / p90 of the error against the truth; "
+          "spread = implied board pose RMS)")
     board = Chessboard((9, 6), 25.0)
     rows: Rows = []
     for poses in (20, 10):

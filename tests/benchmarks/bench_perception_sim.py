@@ -50,7 +50,7 @@ from perception.errors import TagNotFound
 from perception.geometry import pose_error
 from perception.tag import ArucoTagDetector, FeatureTagDetector, TagGeometry, evaluate_tag_accuracy
 from skills.tools.contact_data import collect_contact_data
-from skills.tools.handeye_sim import look_at, collect_sim_views, path_is_clear
+from skills.tools.handeye_sim import collect_sim_views, look_at, path_is_clear
 
 REPO = Path(__file__).resolve().parents[2]
 MISSION = yaml.safe_load((REPO / "missions" / "ev_charging.yaml").read_text())
@@ -236,8 +236,10 @@ def contact(samples: int = 400, fresh_samples: int = 400) -> Rows:
     predicted = shipped.predict(fresh.wrenches)
     accuracy = float(np.mean(predicted == fresh.labels))
     confusion = [[int(np.sum((fresh.labels == t) & (predicted == p))) for p in (0, 1)] for t in (0, 1)]
-    print(f"  shipped model on {fresh_samples} fresh samples (seed 1, {fresh.episodes} episodes): accuracy {accuracy:.3f}, confusion {confusion}")
-    return [(f"contact CV accuracy (sim, {samples}, C 10)", f"{report.cv_accuracy:.3f} {report.confusion.tolist()}", ">= 0.95"),
+    print(f"  shipped model on {fresh_samples} fresh samples (seed 1, {fresh.episodes} episodes): "
+          f"accuracy {accuracy:.3f}, confusion {confusion}")
+    return [(f"contact CV accuracy (sim, {samples}, C 10)", f"{report.cv_accuracy:.3f} {report.confusion.tolist()}",
+             ">= 0.95"),
             ("shipped gate on fresh sim episodes", f"{accuracy:.3f} {confusion}", "info (held out)")]
 
 

@@ -40,7 +40,7 @@ def _main_takes_quick(path: Path) -> bool:
 @pytest.mark.parametrize("path", [pytest.param(p, id=p.stem, marks=[pytest.mark.sim] if _uses_the_cell(p) else [])
                                   for p in BENCHMARKS])
 def test_benchmark_runs_in_quick_mode(path: Path) -> None:
-    assert _main_takes_quick(path), f"{path.name}: give main() a `quick: bool = False` parameter (see BRIEF, Benchmarks)"
+    assert _main_takes_quick(path), f"{path.name}: give main() a `quick: bool = False` parameter"
     result = subprocess.run([sys.executable, "-c", RUNNER.format(here=str(HERE), name=path.stem)], cwd=REPO,
                             capture_output=True, text=True, timeout=TIMEOUT_S)
     assert result.returncode == 0, f"{path.name} --quick failed:\n{result.stderr[-4000:]}"

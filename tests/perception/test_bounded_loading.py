@@ -60,7 +60,8 @@ def test_a_2_gb_file_is_refused_by_its_size_without_reading_it(tmp_path: Path) -
     big = tmp_path / "big.yaml"
     with open(big, "wb") as handle:
         handle.truncate(2 << 30)  # sparse: no disk used
-    message = refused(load_intrinsics, big, match=r"big\.yaml: camera intrinsics file too large: 2\.0 GiB, at most 1\.0 MiB")
+    message = refused(load_intrinsics, big,
+                      match=r"big\.yaml: camera intrinsics file too large: 2\.0 GiB, at most 1\.0 MiB")
     assert "Traceback" not in message
     big = big.rename(tmp_path / "big.csv")
     refused(load_contact_csv, big, match="too large: 2.0 GiB, at most 16.0 MiB")
@@ -80,7 +81,8 @@ def test_read_bytes_caps_and_utf8_errors_are_located(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(("text", "message"), [
     (ALIAS_BOMB, r"f\.yaml:\d+:\d+: document too large: more than 20000 nodes \(an alias counts"),
-    ("[" * 10_000 + "]" * 10_000, r"f\.yaml:1:\d+: (nesting too deep: more than 32|invalid YAML: exceeded maximum nesting)"),
+    ("[" * 10_000 + "]" * 10_000,
+     r"f\.yaml:1:\d+: (nesting too deep: more than 32|invalid YAML: exceeded maximum nesting)"),
     ("- " * 10_000 + "1", r"f\.yaml:1:65: nesting too deep: more than 32 levels"),
     ("a: " + "{b: " * 40 + "1" + "}" * 40, r"f\.yaml:1:\d+: nesting too deep"),
     ("a: " + "9" * 5000, r"f\.yaml:1:4: value too long: 5000 characters, at most 4096"),
@@ -114,24 +116,33 @@ def test_yaml_1_2_core_scalars() -> None:
 
 
 def test_a_just_allowed_document_is_read(tmp_path: Path) -> None:
-    rows = "".join(f"- image: v{i:04d}.png\n  flange2base: [[1, 0, 0, 0.4], [0, 1, 0, 0.1], [0, 0, 1, 0.3], [0, 0, 0, 1]]\n"
+    rows = "".join(f"- image: v{i:04d}.png\n"
+                   "  flange2base: [[1, 0, 0, 0.4], [0, 1, 0, 0.1], [0, 0, 1, 0.3], [0, 0, 0, 1]]\n"
                    for i in range(limits.MAX_POSES))
     path = tmp_path / "poses.yaml"
     path.write_text("kind: robot_poses\nposes:\n" + rows)
     assert len(load_robot_poses(path)) == limits.MAX_POSES
-    path.write_text("kind: robot_poses\nposes:\n" + rows + "- image: extra.png\n  translation_m: [0, 0, 0]\n  rotvec_rad: [0, 0, 0]\n")
-    refused(load_robot_poses, path, match=rf"poses\.yaml:\d+:\d+: field 'poses\[500\]': too many poses: 501, at most 500")
+    extra = "- image: extra.png\n  translation_m: [0, 0, 0]\n  rotvec_rad: [0, 0, 0]\n"
+    path.write_text("kind: robot_poses\nposes:\n" + rows + extra)
+    refused(load_robot_poses, path,
+            match=r"poses\.yaml:\d+:\d+: field 'poses\[500\]': too many poses: 501, at most 500")
 
 
 @pytest.mark.parametrize(("replace", "value", "message"), [
-    ("500.0, 0.0, 320.0", "1e308, 0.0, 320.0", r"K\.yaml:4:4: field 'camera_matrix_px\[0\]\[0\]': expected a number of magnitude at most 1e\+06"),
-    ("0.0, 500.0, 240.0", "0.0, 500.0, .nan", r"K\.yaml:5:16: field 'camera_matrix_px\[1\]\[2\]': expected a finite number, got nan"),
-    ("500.0, 0.0, 320.0", "true, 0.0, 320.0", r"K\.yaml:4:4: field 'camera_matrix_px\[0\]\[0\]': expected a number, got True"),
+    ("500.0, 0.0, 320.0", "1e308, 0.0, 320.0",
+     r"K\.yaml:4:4: field 'camera_matrix_px\[0\]\[0\]': expected a number of magnitude at most 1e\+06"),
+    ("0.0, 500.0, 240.0", "0.0, 500.0, .nan",
+     r"K\.yaml:5:16: field 'camera_matrix_px\[1\]\[2\]': expected a finite number, got nan"),
+    ("500.0, 0.0, 320.0", "true, 0.0, 320.0",
+     r"K\.yaml:4:4: field 'camera_matrix_px\[0\]\[0\]': expected a number, got True"),
     ("500.0, 0.0, 320.0", "500.0, 0.0", r"K\.yaml:3:1: field 'camera_matrix_px': expected rows of equal length"),
-    ("[640, 480]", "[640, 480000]", r"K\.yaml:2:1: field 'image_size_px': expected two integers \[width, height\] in 1\.\.100000"),
-    ("[640, 480]", "[" + ", ".join(["1"] * 3000) + "]", r"field 'image_size_px': expected 2 numbers .*got shape \(3000,\)"),
+    ("[640, 480]", "[640, 480000]",
+     r"K\.yaml:2:1: field 'image_size_px': expected two integers \[width, height\] in 1\.\.100000"),
+    ("[640, 480]", "[" + ", ".join(["1"] * 3000) + "]",
+     r"field 'image_size_px': expected 2 numbers .*got shape \(3000,\)"),
 ])
-def test_numbers_in_calibration_files_are_finite_and_bounded(tmp_path: Path, replace: str, value: str, message: str) -> None:
+def test_numbers_in_calibration_files_are_finite_and_bounded(tmp_path: Path, replace: str, value: str,
+                                                              message: str) -> None:
     path = tmp_path / "K.yaml"
     path.write_text(INTRINSICS.replace(replace, value, 1))
     text = refused(load_intrinsics, path, match=message)
@@ -234,7 +245,8 @@ def test_a_decompression_bomb_is_refused_before_decoding(tmp_path: Path, suffix:
         raise AssertionError("cv2.imdecode called on an image whose header claims too many pixels")
 
     monkeypatch.setattr(cv2, "imdecode", must_not_decode)
-    refused(load_image, path, match=rf"bomb\.{suffix}: image too large: the \w+ header claims \d+ x \d+ px .*at most 50 Mpx")
+    refused(load_image, path,
+            match=rf"bomb\.{suffix}: image too large: the \w+ header claims \d+ x \d+ px .*at most 50 Mpx")
 
 
 @pytest.mark.parametrize("suffix", [".png", ".jpg", ".bmp", ".tif", ".pgm", ".ppm"])

@@ -35,9 +35,11 @@ def model() -> ContactClassifier:
 
 
 def _set(name: str, value: Any) -> Callable[[ContactClassifier], None]:
+    """Set attribute ``name`` (``svc_.x``: of the SVC) to ``value``, or to ``value(old)`` when callable."""
     def change(m: ContactClassifier) -> None:
         target = m.svc_ if name.startswith("svc_.") else m
-        setattr(target, name.removeprefix("svc_."), value(getattr(target, name.removeprefix("svc_."))) if callable(value) else value)
+        attribute = name.removeprefix("svc_.")
+        setattr(target, attribute, value(getattr(target, attribute)) if callable(value) else value)
     return change
 
 
@@ -55,28 +57,40 @@ def _nan_at(index: tuple[int, ...]) -> Callable[[np.ndarray], np.ndarray]:
 
 
 CRAFTED: list[tuple[str, Callable[[ContactClassifier], None], str]] = [
-    ("zero max|Fx|", _set("normalizers_", lambda v: np.r_[0.0, v[1:]]), r"field 'normalizers_\[0\]': max\|Fx\| must be a finite number in \(0, 1e\+06\], got 0\.0"),
+    ("zero max|Fx|", _set("normalizers_", lambda v: np.r_[0.0, v[1:]]),
+     r"field 'normalizers_\[0\]': max\|Fx\| must be a finite number in \(0, 1e\+06\], got 0\.0"),
     ("negative max|My|", _set("normalizers_", lambda v: np.r_[v[:3], -1.0]), r"field 'normalizers_\[3\]': max\|My\|"),
-    ("infinite max|Mx|", _set("normalizers_", lambda v: np.r_[v[:2], np.inf, v[3]]), r"field 'normalizers_\[2\]': .*got inf"),
+    ("infinite max|Mx|", _set("normalizers_", lambda v: np.r_[v[:2], np.inf, v[3]]),
+     r"field 'normalizers_\[2\]': .*got inf"),
     ("NaN max|Fy|", _set("normalizers_", _nan_at((1,))), r"field 'normalizers_\[1\]': .*got nan"),
-    ("three normalisers", _set("normalizers_", lambda v: v[:3]), r"field 'normalizers_': expected shape \(4,\), got \(3,\)"),
-    ("normalisers as text", _set("normalizers_", np.array(["1", "2", "3", "4"])), r"field 'normalizers_': expected an array of numbers"),
+    ("three normalisers", _set("normalizers_", lambda v: v[:3]),
+     r"field 'normalizers_': expected shape \(4,\), got \(3,\)"),
+    ("normalisers as text", _set("normalizers_", np.array(["1", "2", "3", "4"])),
+     r"field 'normalizers_': expected an array of numbers"),
     ("a logistic regression", _set("svc_", LogisticRegression().fit(np.eye(2), [0, 1])),
-     r"field 'svc_': expected a fitted sklearn\.svm\.SVC, found a sklearn\.linear_model\._logistic\.LogisticRegression"),
-    ("k nearest neighbours", _set("svc_", KNeighborsClassifier(1).fit(np.eye(2), [0, 1])), r"field 'svc_': expected a fitted sklearn\.svm\.SVC"),
+     r"field 'svc_': expected a fitted sklearn\.svm\.SVC, "
+     r"found a sklearn\.linear_model\._logistic\.LogisticRegression"),
+    ("k nearest neighbours", _set("svc_", KNeighborsClassifier(1).fit(np.eye(2), [0, 1])),
+     r"field 'svc_': expected a fitted sklearn\.svm\.SVC"),
     ("an unfitted SVC", _set("svc_", SVC()), r"field 'svc_\.support_vectors_': missing"),
     ("a linear kernel", _set("svc_.kernel", "linear"), r"field 'svc_\.kernel': expected 'rbf', got 'linear'"),
-    ("3 features", _three_feature_svc, r"field 'svc_\.n_features_in_': expected 2 \(the eq\. \(8\) features\), got 3"),
+    ("3 features", _three_feature_svc,
+     r"field 'svc_\.n_features_in_': expected 2 \(the eq\. \(8\) features\), got 3"),
     ("5 wrench components", _set("n_features_in_", 5), r"field 'n_features_in_': expected 6"),
     ("support vectors of 3 columns", _set("svc_.support_vectors_", lambda v: np.c_[v, v[:, 0]]),
      r"field 'svc_\.support_vectors_': expected shape \(\d+, 2\), got \(\d+, 3\)"),
-    ("NaN support vector", _set("svc_.support_vectors_", _nan_at((0, 1))), r"field 'svc_\.support_vectors_': expected finite numbers"),
-    ("short dual coefficients", _set("svc_.dual_coef_", lambda v: v[:, :2]), r"field 'svc_\.dual_coef_': expected shape \(1, \d+\), got \(1, 2\)"),
-    ("libsvm's copy changed", _set("svc_._dual_coef_", lambda v: v * 2), r"field 'svc_\._dual_coef_': disagrees with dual_coef_"),
-    ("infinite intercept", _set("svc_.intercept_", np.array([np.inf])), r"field 'svc_\.intercept_': expected finite numbers"),
+    ("NaN support vector", _set("svc_.support_vectors_", _nan_at((0, 1))),
+     r"field 'svc_\.support_vectors_': expected finite numbers"),
+    ("short dual coefficients", _set("svc_.dual_coef_", lambda v: v[:, :2]),
+     r"field 'svc_\.dual_coef_': expected shape \(1, \d+\), got \(1, 2\)"),
+    ("libsvm's copy changed", _set("svc_._dual_coef_", lambda v: v * 2),
+     r"field 'svc_\._dual_coef_': disagrees with dual_coef_"),
+    ("infinite intercept", _set("svc_.intercept_", np.array([np.inf])),
+     r"field 'svc_\.intercept_': expected finite numbers"),
     ("support counts past the vectors", _set("svc_._n_support", lambda v: (v + 5).astype(np.int32)),
      r"field 'svc_\._n_support': expected 2 int32 counts adding up to \d+"),
-    ("support indices as floats", _set("svc_.support_", lambda v: v.astype(float)), r"field 'svc_\.support_': expected \d+ int32 indices"),
+    ("support indices as floats", _set("svc_.support_", lambda v: v.astype(float)),
+     r"field 'svc_\.support_': expected \d+ int32 indices"),
     ("gamma not from sigma", _set("svc_._gamma", 3.0), r"field 'svc_\._gamma': 3\.0 disagrees with sigma"),
     ("zero gamma", _set("svc_._gamma", 0.0), r"field 'svc_\._gamma': expected a finite number > 0, got 0\.0"),
     ("NaN sigma", _set("sigma", float("nan")), r"field 'sigma': expected a finite number > 0, got nan"),
@@ -86,8 +100,8 @@ CRAFTED: list[tuple[str, Callable[[ContactClassifier], None], str]] = [
 
 
 @pytest.mark.parametrize(("change", "message"), [(c, m) for _, c, m in CRAFTED], ids=[name for name, _, _ in CRAFTED])
-def test_a_model_that_cannot_work_is_refused_naming_the_field(tmp_path: Path, model: ContactClassifier,
-                                                              change: Callable[[ContactClassifier], None], message: str) -> None:
+def test_a_model_that_cannot_work_is_refused_naming_the_field(
+        tmp_path: Path, model: ContactClassifier, change: Callable[[ContactClassifier], None], message: str) -> None:
     crafted = copy.deepcopy(model)
     change(crafted)
     path = tmp_path / "crafted.skops"
@@ -104,7 +118,7 @@ def test_the_shipped_and_a_fresh_model_pass(tmp_path: Path, model: ContactClassi
     check_contact_model(loaded)
     shipped = Path(__file__).resolve().parents[2] / "skills" / "data" / "contact_svm.skops"
     assert load_contact_model(shipped).normalizers_.shape == (4,)
-    with pytest.raises(ModelFileError, match=r"unfitted: field 'normalizers_': missing: the ContactClassifier in the file is not fitted"):
+    with pytest.raises(ModelFileError, match=r"unfitted: field 'normalizers_': missing: the ContactClassifier"):
         check_contact_model(ContactClassifier(), "unfitted")
 
 

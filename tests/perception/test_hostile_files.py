@@ -37,7 +37,12 @@ from perception.contact.synthetic import synthetic_contact_samples
 from perception.limits import MAX_CONTACT_SAMPLES
 from perception.tag.synthetic import make_tag_template
 from tests.perception.test_bounded_loading import (
-    ALIAS_BOMB, INTRINSICS, bmp_claiming, jpeg_claiming, png_claiming, tiff_claiming,
+    ALIAS_BOMB,
+    INTRINSICS,
+    bmp_claiming,
+    jpeg_claiming,
+    png_claiming,
+    tiff_claiming,
 )
 
 WORKER = Path(__file__).with_name("hostile_worker.py")
@@ -45,7 +50,8 @@ REPO = Path(__file__).resolve().parents[2]
 HEADROOM_MB = 768
 TIME_LIMIT_S = 5.0
 POSES_YAML = ("kind: robot_poses\nframe: flange2base\nposes:\n- image: view01.png\n"
-              "  flange2base: [[1.0, 0.0, 0.0, 0.4], [0.0, 1.0, 0.0, 0.1], [0.0, 0.0, 1.0, 0.3], [0.0, 0.0, 0.0, 1.0]]\n")
+              "  flange2base: [[1.0, 0.0, 0.0, 0.4], [0.0, 1.0, 0.0, 0.1], [0.0, 0.0, 1.0, 0.3],\n"
+              "                [0.0, 0.0, 0.0, 1.0]]\n")
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[
     HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.large_base_example])
 
@@ -122,11 +128,13 @@ class Cell:
     def argv(self, kind: str, path: Path) -> list[str]:
         """The command line that reads ``path`` as a file of ``kind``."""
         out = str(path.parent / "out")
-        hand_eye = ["calibrate", "hand-eye", "--board", "9x6", "--square-mm", "25", "--intrinsics", str(self.intrinsics)]
+        board = ["--board", "9x6", "--square-mm", "25"]
+        hand_eye = ["calibrate", "hand-eye", *board, "--intrinsics", str(self.intrinsics)]
+        template, image, intrinsics = str(self.template), str(self.image), str(self.intrinsics)
         return {
-            "intrinsics": ["locate-tag", "--template", str(self.template), "--image", str(self.image), "--intrinsics", str(path)],
-            "image": ["locate-tag", "--template", str(self.template), "--image", str(path), "--intrinsics", str(self.intrinsics)],
-            "template": ["locate-tag", "--template", str(path), "--image", str(self.image), "--intrinsics", str(self.intrinsics)],
+            "intrinsics": ["locate-tag", "--template", template, "--image", image, "--intrinsics", str(path)],
+            "image": ["locate-tag", "--template", template, "--image", str(path), "--intrinsics", intrinsics],
+            "template": ["locate-tag", "--template", str(path), "--image", image, "--intrinsics", intrinsics],
             "folder": ["calibrate", "camera", "--images", str(path.parent), "--board", "9x6", "--square-mm", "25",
                        "-o", out + ".yaml"],
             "poses": [*hand_eye, "--images", str(self.views), "--poses", str(path), "-o", out + ".yaml"],
@@ -222,8 +230,9 @@ def hostile_yaml(draw: st.DrawFn) -> tuple[str, bytes, str]:
 @SETTINGS
 @given(hostile_yaml())
 @example(("intrinsics", ALIAS_BOMB.encode(), r":\d+:\d+: document too large"))  # 341 bytes
-@example(("intrinsics", (INTRINSICS + "x: " + "[" * 10_000 + "]" * 10_000).encode(), r":\d+:\d+: (nesting|invalid YAML)"))
-@example(("poses", (POSES_YAML + "x: " + "9" * 5000 + "\n").encode(), r":6:4: value too long: 5000 characters"))
+@example(("intrinsics", (INTRINSICS + "x: " + "[" * 10_000 + "]" * 10_000).encode(),
+          r":\d+:\d+: (nesting|invalid YAML)"))
+@example(("poses", (POSES_YAML + "x: " + "9" * 5000 + "\n").encode(), r":7:4: value too long: 5000 characters"))
 def test_hostile_yaml_files(worker: Worker, cell: Cell, case: tuple[str, bytes, str]) -> None:
     kind, content, expect = case
     check(worker, cell, kind, "K.yaml" if kind == "intrinsics" else "poses.yaml", content, expect)
@@ -248,7 +257,8 @@ def hostile_csv(draw: st.DrawFn) -> tuple[str, bytes, str]:
     line = 2 + before + (1 if kind == "contact" else 0)  # a comment line first in contact files
     column = draw(st.sampled_from(numeric))
     cell = draw(st.one_of(
-        st.sampled_from(["nan", "NaN", "inf", "-inf", "+Infinity", "1e308", "-1e309", "1e7", "-2e6", "1_0", "0x1f", ""]),
+        st.sampled_from(["nan", "NaN", "inf", "-inf", "+Infinity", "1e308", "-1e309", "1e7", "-2e6", "1_0", "0x1f",
+                         ""]),
         st.integers(65, 4000).map(lambda n: "9" * n), NOT_A_NUMBER))
     cells = dict(zip(header.split(","), good.split(",")))
     cells[column] = cell
@@ -263,8 +273,10 @@ def hostile_csv(draw: st.DrawFn) -> tuple[str, bytes, str]:
 
 @SETTINGS
 @given(hostile_csv())
-@example(("contact", b"Fx,Fy,Fz,Mx,My,Mz,label\n1e308,0,0,0,0,0,1\n0,0,0,0,0,0,0\n", r":2: column 'Fx': '1e308' is out of range"))
-@example(("contact", b"Fx,Fy,Fz,Mx,My,Mz,label\n0,0,0,nan,0,0,1\n0,0,0,0,0,0,0\n", r":2: column 'Mx': expected a finite number"))
+@example(("contact", b"Fx,Fy,Fz,Mx,My,Mz,label\n1e308,0,0,0,0,0,1\n0,0,0,0,0,0,0\n",
+          r":2: column 'Fx': '1e308' is out of range"))
+@example(("contact", b"Fx,Fy,Fz,Mx,My,Mz,label\n0,0,0,nan,0,0,1\n0,0,0,0,0,0,0\n",
+          r":2: column 'Mx': expected a finite number"))
 @example(("poses", b"image,x_m,y_m,z_m,rx_rad,ry_rad,rz_rad\nview01.png,0.4,0.1," + b"9" * 5000 + b",0,0,0\n",
           r":2: line too long: 5025 characters, at most 4096"))
 def test_hostile_csv_files(worker: Worker, cell: Cell, case: tuple[str, bytes, str]) -> None:
@@ -299,8 +311,10 @@ def hostile_image(draw: st.DrawFn) -> tuple[str, str, bytes, str]:
 
 @SETTINGS
 @given(hostile_image())
-@example(("image", "png", png_claiming(100_000, 100_000), r": image too large: the PNG header claims 100000 x 100000 px"))
-@example(("folder", "jpg", jpeg_claiming(40_000, 25_000), r": image too large: the JPEG header claims 40000 x 25000 px"))
+@example(("image", "png", png_claiming(100_000, 100_000),
+          r": image too large: the PNG header claims 100000 x 100000 px"))
+@example(("folder", "jpg", jpeg_claiming(40_000, 25_000),
+          r": image too large: the JPEG header claims 40000 x 25000 px"))
 def test_hostile_images(worker: Worker, cell: Cell, case: tuple[str, str, bytes, str]) -> None:
     kind, suffix, content, expect = case
     check(worker, cell, kind, f"bad.{suffix}", content, expect)

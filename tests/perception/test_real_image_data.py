@@ -10,7 +10,8 @@ from tests.perception.conftest import REAL_IMAGES
 
 def test_files_match_their_recorded_sha256() -> None:
     listed = dict(line.split()[::-1] for line in (REAL_IMAGES / "SHA256SUMS").read_text().splitlines())
-    present = {str(p.relative_to(REAL_IMAGES)) for p in REAL_IMAGES.rglob("*") if p.is_file()} - {"SHA256SUMS", "README.md"}
+    present = {str(p.relative_to(REAL_IMAGES)) for p in REAL_IMAGES.rglob("*") if p.is_file()}
+    present -= {"SHA256SUMS", "README.md"}
     assert present == set(listed) and len(listed) == 15
     readme = (REAL_IMAGES / "README.md").read_text()
     assert "Apache-2.0" in readme and "opencv/opencv" in readme and "samples/data" in readme

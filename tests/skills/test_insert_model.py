@@ -44,11 +44,13 @@ def crafted(folder: Path, name: str, change) -> str:
 
 @pytest.mark.parametrize(("change", "field"), [
     (lambda m: m.normalizers_.__setitem__(0, 0.0), r"field 'normalizers_\[0\]': max\|Fx\| must be a finite number"),
-    (lambda m: setattr(m, "svc_", LogisticRegression().fit(np.eye(2), [0, 1])), r"field 'svc_': expected a fitted sklearn\.svm\.SVC"),
+    (lambda m: setattr(m, "svc_", LogisticRegression().fit(np.eye(2), [0, 1])),
+     r"field 'svc_': expected a fitted sklearn\.svm\.SVC"),
     (lambda m: setattr(m.svc_, "support_vectors_", np.c_[m.svc_.support_vectors_, m.svc_.support_vectors_[:, 0]]),
      r"field 'svc_\.support_vectors_': expected shape \(\d+, 2\)"),
 ], ids=["zero normaliser", "wrong estimator", "wrong feature count"])
-def test_a_bad_model_is_a_mission_load_error(tmp_path: Path, capsys: pytest.CaptureFixture[str], change, field: str) -> None:
+def test_a_bad_model_is_a_mission_load_error(tmp_path: Path, capsys: pytest.CaptureFixture[str], change,
+                                             field: str) -> None:
     name = crafted(tmp_path, "bad.skops", change)
     path, line, column = mission_with_model(tmp_path, name)
     assert main(["validate", str(path)]) == 2
