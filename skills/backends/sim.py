@@ -14,11 +14,12 @@ import numpy as np
 from pydantic import Field
 
 from executive import telemetry as tm
+from executive.backend import ContactModel
 from executive.mission import LimitsSpec
-from hardware.sim import CellConfig, ChargingCell
 from hardware.safety import release_contact
+from hardware.sim import CellConfig, ChargingCell
 from hardware.sim.tool import MOUNT_JOINTS
-from hardware.transforms import invert, pose_from_pos_quat
+from hardware.transforms import invert, pose_error, pose_from_pos_quat
 from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits
 
 
@@ -60,9 +61,8 @@ class SimBackend:
         true_pose = {"port": truth.port2base, "tag": truth.tag2base}.get(what)
         if true_pose is None:
             return
-        error = invert(true_pose) @ np.asarray(record.matrix)
-        position_mm = float(np.linalg.norm(error[:3, 3])) * 1000
-        angle_deg = float(np.degrees(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1.0, 1.0))))
+        error_m, error_rad = pose_error(np.asarray(record.matrix), true_pose)
+        position_mm, angle_deg = error_m * 1000, float(np.degrees(error_rad))
         self.estimate_errors[what] = (position_mm, angle_deg)
         self._pending.append(tm.Scalars(f"plots/perception/{what}_error", [position_mm, angle_deg],
                                         ("position mm", "rotation deg")))
@@ -157,6 +157,13 @@ class SimBackendFactory:
 
     def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> SimBackend:
         return SimBackend(settings or SimSettings(), limits, seed)
+
+    @staticmethod
+    def contact_model(settings: SimSettings) -> ContactModel:
+        """The plug mount's stiffest spring (the environment is far stiffer, so the mount sets
+        the series stiffness), checked at every physics step."""
+        mount = settings.mount
+        return ContactModel(max(mount.axial_stiffness_npm, mount.lateral_stiffness_npm), 1.0 / settings.physics.rate_hz)
 
     @staticmethod
     def check_rate(settings: SimSettings, rate_hz: float) -> str | None:

@@ -12,12 +12,11 @@ from importlib import resources
 from typing import Annotated
 
 import numpy as np
+from pydantic import AfterValidator, BaseModel
 
 from executive import telemetry as tm
-from pydantic import AfterValidator
-
 from executive.params import AccelMps2, ForceN, MissionFile, SpeedMps, param
-from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
 from perception.contact import ADVANCE, ContactClassifier, load_contact_model, wrench_features
 from perception.errors import PerceptionError
@@ -70,7 +69,7 @@ class Align(MotionSkill):
     reads = ("port2base",)
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"pre_insert_m": 0.2}, {"port2base": _nominal_port()}
 
     def start(self, ctx: SkillContext) -> None:
@@ -117,8 +116,16 @@ class SvmInsert(Skill[InsertParams]):
     reads = ("port2base",)
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {}, {"port2base": _nominal_port()}
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        """Each step is an unguarded move the skill watches in tick (max_force_n): its push into
+        contact is bounded by the longest step."""
+        assert isinstance(params, InsertParams)
+        step = max(params.free_step_m, params.step_m)
+        return [GuardedMotion(params.step_speed_mps, params.max_force_n, "tick", "step_speed_mps", travel_m=step)]
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params
