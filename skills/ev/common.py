@@ -21,6 +21,7 @@ from executive.skill import SkillParams
 from hardware.interface import CameraFrame, RobotState
 from hardware.interface import CameraIntrinsics as HwIntrinsics
 from hardware.transforms import invert, translation
+from perception import images as perception_images
 from perception.calibration.files import load_hand_eye
 from perception.camera import CameraIntrinsics
 from perception.errors import PerceptionError
@@ -31,11 +32,12 @@ FloatArray = NDArray[np.float64]
 
 @lru_cache(maxsize=8)
 def load_template(path: str) -> NDArray[np.uint8]:
-    """The tag template as a grey image (read once). Raises ValueError if unreadable."""
-    image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
-    if image is None or image.size == 0:
-        raise ValueError(f"expected an image file (PNG, JPEG), found '{path}' that OpenCV cannot read")
-    return np.asarray(image, dtype=np.uint8)
+    """The tag template as a grey image, with perception's size checks (the header is checked
+    before decoding). Raises ValueError naming the file if it cannot be used."""
+    try:
+        return perception_images.load_template(path)
+    except PerceptionError as exc:
+        raise ValueError(f"expected a template image (PNG, JPEG), refused {exc}") from None
 
 
 @lru_cache(maxsize=8)

@@ -79,6 +79,10 @@ class Align(MotionSkill):
 
 
 class InsertParams(SkillParams):
+    """Parameters of :class:`SvmInsert`. A ``model`` file is loaded and checked at mission load;
+    the shipped default is checked by the test suite, not at every load (scikit-learn and
+    skops take over a second to import)."""
+
     model: ModelFile | None = param(None, doc="contact model (.skops); default: the one shipped, trained on the cell")
     target_depth_m: float = param(0.0245, unit="m", gt=0, le=0.2, doc="done when the TCP is this deep past the opening")
     free_step_m: float = param(0.003, unit="m", gt=0, le=0.02, doc="step length before the contact zone")
