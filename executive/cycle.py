@@ -43,6 +43,8 @@ class CycleMeter:
     def __init__(self, period_s: float) -> None:
         self.period_ns = int(period_s * 1e9)
         self._hist = [0] * _BINS
+        self._hist_control = [0] * _BINS  # the cycle without a simulation's physics steps
+        self.max_control_ns = 0
         self._parts = [0] * len(PARTS)
         self.last_parts_ns = [0] * len(PARTS)
         self._sums = [0] * len(PARTS)
@@ -80,22 +82,29 @@ class CycleMeter:
         self.last_total_ns = total
         self.cycles += 1
         self.max_ns = max(self.max_ns, total)
-        index = 0 if total <= _MIN_NS else min(_BINS - 1, int(math.log(total / _MIN_NS) / self._log_ratio) + 1)
-        self._hist[index] += 1
+        self._hist[self._bin(total)] += 1
+        control = total - parts[4]
+        self.max_control_ns = max(self.max_control_ns, control)
+        self._hist_control[self._bin(control)] += 1
         over = self._late + total - self.period_ns
         if over > 0:
             self.misses += 1
             self.worst_overrun_ns = max(self.worst_overrun_ns, over)
 
-    def percentile_us(self, q: float) -> float:
-        """The ``q``-th percentile (0-100) of the cycle time, us (to the bin's 2%)."""
+    def _bin(self, ns: int) -> int:
+        return 0 if ns <= _MIN_NS else min(_BINS - 1, int(math.log(ns / _MIN_NS) / self._log_ratio) + 1)
+
+    def percentile_us(self, q: float, control: bool = False) -> float:
+        """The ``q``-th percentile (0-100) of the cycle time, us (to the bin's 2%); with
+        ``control``, of the cycle without a simulation's physics steps (the work a real robot's
+        PC does: executive, skills, observers, command and state)."""
         if self.cycles == 0:
             return 0.0
         rank = q / 100.0 * self.cycles
-        cum = np.cumsum(np.asarray(self._hist))
+        cum = np.cumsum(np.asarray(self._hist_control if control else self._hist))
         index = int(np.searchsorted(cum, max(1.0, rank)))
         upper_ns = _MIN_NS * _BIN_RATIO ** index
-        return float(min(upper_ns, self.max_ns) / 1000.0)
+        return float(min(upper_ns, self.max_control_ns if control else self.max_ns) / 1000.0)
 
     def records(self) -> tuple[Scalars, Scalars]:
         """The last cycle as telemetry: ``plots/cycle/time_us`` (total and each part, us) and
@@ -111,6 +120,8 @@ class CycleMeter:
         n = max(1, self.cycles)
         means = {f"cycle_mean_{name}_us": round(total / n / 1000.0, 1) for name, total in zip(PARTS, self._sums)}
         return {"cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
+                "control_p50_us": round(self.percentile_us(50, control=True), 1),
+                "control_p99_us": round(self.percentile_us(99, control=True), 1),
                 "cycle_max_us": round(self.max_ns / 1000.0, 1), "deadline_misses": self.misses,
                 "deadline_worst_overrun_us": round(self.worst_overrun_ns / 1000.0, 1), "cycles": self.cycles,
                 **means}

@@ -52,5 +52,14 @@ class ConsoleObserver(Observer):
             self._print(f"failing state: {result.failed_state} ({result.failure})")
         elif result.exit_code and result.failure:
             self._print(f"reason: {result.failure}")
+        cycle = {k: v for k, v in result.summary.items() if k.startswith(("cycle", "control_", "deadline_"))}
         for key, value in result.summary.items():
-            self._print(f"  {key}: {value}")
+            if key not in cycle and key != "observer_drops":
+                self._print(f"  {key}: {value}")
+        if cycle:
+            s = result.summary
+            drops = s.get("observer_drops", 0)
+            self._print(f"  control cycle: p50 {s.get('control_p50_us', 0):.0f} us, p99 {s.get('control_p99_us', 0):.0f} "
+                        f"us, max {s.get('cycle_max_us', 0):.0f} us over {s.get('cycles', 0)} cycles; "
+                        f"{s.get('deadline_misses', 0)} deadline misses"
+                        + (f"; {drops} observer items dropped" if drops else ""))
