@@ -59,7 +59,8 @@ class ConsoleObserver(Observer):
         if cycle:
             s = result.summary
             drops = s.get("observer_drops", 0)
-            self._print(f"  control cycle: p50 {s.get('control_p50_us', 0):.0f} us, p99 {s.get('control_p99_us', 0):.0f} "
-                        f"us, max {s.get('cycle_max_us', 0):.0f} us over {s.get('cycles', 0)} cycles; "
+            p50, p99 = s.get("control_p50_us", 0), s.get("control_p99_us", 0)
+            self._print(f"  control cycle: p50 {p50:.0f} us, p99 {p99:.0f} us, max {s.get('cycle_max_us', 0):.0f} us "
+                        f"over {s.get('cycles', 0)} cycles; "
                         f"{s.get('deadline_misses', 0)} deadline misses"
                         + (f"; {drops} observer items dropped" if drops else ""))
