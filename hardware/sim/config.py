@@ -13,6 +13,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from hardware.sim.pih.config import PegInHoleSettings
+
 Vec3 = tuple[float, float, float]
 
 
@@ -227,6 +229,13 @@ class CellConfig(_Model):
     chessboard: ChessboardSettings = Field(ChessboardSettings(), description="calibration board")
     randomization: RandomizationSettings = Field(
         RandomizationSettings(), description="seeded scene randomization"
+    )
+    layout: Literal["charging_port", "peg_in_hole"] = Field(
+        "charging_port", description="which cell to build: the EV charging port, or the peg-in-hole "
+        "table (its own section peg_in_hole; physics and ft apply to both; docs/peg_in_hole.md)"
+    )
+    peg_in_hole: PegInHoleSettings = Field(
+        PegInHoleSettings(), description="the peg-in-hole table (layout: peg_in_hole)"
     )
 
     @model_validator(mode="after")
