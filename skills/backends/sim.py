@@ -148,8 +148,13 @@ class SimBackendFactory:
     name = "sim"
     settings_model = SimSettings
 
-    def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> SimBackend:
-        return SimBackend(settings or SimSettings(), limits, seed)
+    def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> Any:
+        settings = settings or SimSettings()
+        if settings.layout == "peg_in_hole":  # the peg-in-hole table (docs/peg_in_hole.md)
+            from skills.backends.sim_pih import PihSimBackend
+
+            return PihSimBackend(settings, limits, seed)
+        return SimBackend(settings, limits, seed)
 
     @staticmethod
     def check_rate(settings: SimSettings, rate_hz: float) -> str | None:

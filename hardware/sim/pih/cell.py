@@ -118,7 +118,9 @@ class PegInHoleCell:
         self.tool = CompliantTool(sc.client, sc.robot, sc.robot_joints, tool_config(cfg), self.scenario.ft_bias,
                                   self.physics_dt_s)
         self.depth_intrinsics = dcam.depth_intrinsics(pih.depth_camera)
-        self.camera2base = dcam.camera2base_look_at(pih.depth_camera.position_m, pih.depth_camera.look_at_m)
+        self.camera2base_true = dcam.camera2base_look_at(pih.depth_camera.position_m, pih.depth_camera.look_at_m)
+        #: what the camera's calibration says (the true pose with the scenario's calibration error)
+        self.camera2base = self.camera2base_true @ self.scenario.camera_calibration_error
         self.robot = PihSimRobot(
             sc.client, sc.robot, sc.arm_ids, self.tool, self.kinematics, self.limits, self.physics_dt_s,
             (self.scenario.ft_noise_force_std_n, self.scenario.ft_noise_torque_std_nm), ft_rng,
@@ -185,7 +187,8 @@ class PegInHoleCell:
     # ------------------------------------------------------------------ cameras
     def capture_depth(self) -> DepthFrame:
         """The depth camera's frame at the current simulated time (noise and dropouts applied)."""
-        clean = dcam.render_depth_m(self.scene.client, self.depth_intrinsics, self.camera2base)
+        clean = dcam.render_depth_m(self.scene.client, self.depth_intrinsics, self.camera2base_true)
+        clean *= np.float32(self.scenario.depth_scale)
         depth = dcam.add_sensor_effects(clean, self.config.peg_in_hole.depth_camera, self.scenario.depth_noise_scale,
                                         self._depth_rng)
         return DepthFrame(depth, self.depth_intrinsics, self.camera2base.copy(), self.time_s)
@@ -193,7 +196,7 @@ class PegInHoleCell:
     def capture_color(self) -> CameraFrame:
         """The depth camera's colour image (TinyRenderer, no noise)."""
         intr: CameraIntrinsics = self.depth_intrinsics
-        img = cam.render_rgb(self.scene.client, intr, self.camera2base, 0.05, 5.0, (0.3, 0.2, 1.0), (0.6, 0.5, 0.05))
+        img = cam.render_rgb(self.scene.client, intr, self.camera2base_true, 0.05, 5.0, (0.3, 0.2, 1.0), (0.6, 0.5, 0.05))
         return CameraFrame(img, intr, self.time_s)
 
     # ------------------------------------------------------------------ truth

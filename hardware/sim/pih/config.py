@@ -170,6 +170,11 @@ class PihRandomizationSettings(_Model):
     ft_bias_torque_nm: float = Field(0.05, ge=0.0, le=2.0, description="+- F/T torque bias per axis, N m")
     ft_noise_rel: float = Field(0.3, ge=0.0, le=0.9, description="+- relative F/T noise std")
     depth_noise_rel: float = Field(0.3, ge=0.0, le=0.9, description="+- relative depth noise std")
+    camera_calibration_position_m: float = Field(
+        0.0003, ge=0.0, le=0.01, description="+- error of the depth camera's calibrated position per axis, m")
+    camera_calibration_orientation_deg: float = Field(
+        0.03, ge=0.0, le=2.0, description="+- error of its calibrated orientation per axis, deg")
+    depth_scale_rel: float = Field(0.0005, ge=0.0, le=0.02, description="+- relative depth scale error")
 
 
 class PegInHoleSettings(_Model):

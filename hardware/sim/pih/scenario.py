@@ -26,6 +26,9 @@ class PihScenario:
         ft_bias: (6,) F/T bias, N and N m.
         ft_noise_force_std_n, ft_noise_torque_std_nm: F/T noise per reading.
         depth_noise_scale: factor on the depth camera's noise std.
+        camera_calibration_error: the calibrated camera pose in the true camera frame, i.e.
+            ``camera2base_calibrated = camera2base_true @ camera_calibration_error``.
+        depth_scale: measured depth = true depth * this (a systematic scale error).
     """
 
     seed: int
@@ -35,6 +38,8 @@ class PihScenario:
     ft_noise_force_std_n: float
     ft_noise_torque_std_nm: float
     depth_noise_scale: float
+    camera_calibration_error: FloatArray
+    depth_scale: float
 
     @property
     def grasp_error_mm_deg(self) -> tuple[float, float]:
@@ -65,8 +70,12 @@ def make_pih_scenario(cfg: CellConfig, seed: int) -> PihScenario:
     bias[3:] += u(3) * rz.ft_bias_torque_nm
     ft_noise = 1.0 + float(u(1)[0]) * rz.ft_noise_rel
     depth_noise = 1.0 + float(u(1)[0]) * rz.depth_noise_rel
+    cal_pos = u(3) * rz.camera_calibration_position_m
+    cal_rot = Rotation.from_rotvec(u(3) * math.radians(rz.camera_calibration_orientation_deg)).as_matrix()
+    depth_scale = 1.0 + float(u(1)[0]) * rz.depth_scale_rel
     return PihScenario(seed=seed, faceplate2base=faceplate2base,
                        grasp2mount=pose_from_pos_rotmat(grasp_pos, grasp_rot), ft_bias=bias,
                        ft_noise_force_std_n=cfg.ft.noise_force_std_n * ft_noise,
                        ft_noise_torque_std_nm=cfg.ft.noise_torque_std_nm * ft_noise,
-                       depth_noise_scale=depth_noise)
+                       depth_noise_scale=depth_noise,
+                       camera_calibration_error=pose_from_pos_rotmat(cal_pos, cal_rot), depth_scale=depth_scale)
