@@ -235,7 +235,7 @@ class CellConfig(_Model):
         "table (its own section peg_in_hole; physics and ft apply to both; docs/peg_in_hole.md)"
     )
     peg_in_hole: PegInHoleSettings = Field(
-        PegInHoleSettings(), description="the peg-in-hole table (layout: peg_in_hole)"
+        PegInHoleSettings.model_validate({}), description="the peg-in-hole table (layout: peg_in_hole)"
     )
 
     @model_validator(mode="after")

@@ -41,7 +41,7 @@ class LocatorSettings:
     1 m from a table and parts of 0.05-0.5 m."""
 
     voxel_m: float = 0.005  #: downsampling resolution (the paper: 5 mm)
-    refine_voxel_m: float = 0.0025  #: resolution of the final ICP on the chosen cluster
+    refine_voxel_m: float = 0.003  #: resolution of the final ICP on the chosen cluster
     roi_min_m: tuple[float, float, float] | None = None  #: crop box in base (both or none)
     roi_max_m: tuple[float, float, float] | None = None
     plane_threshold_m: float = 0.008  #: RANSAC inlier distance of the table plane
@@ -68,7 +68,8 @@ class LocatorSettings:
     seed: int = 0  #: RANSAC draws (deterministic)
 
     def __post_init__(self) -> None:
-        for name in ("voxel_m", "refine_voxel_m", "plane_threshold_m", "cluster_tolerance_m", "inlier_m", "max_score_m"):
+        for name in ("voxel_m", "refine_voxel_m", "plane_threshold_m", "cluster_tolerance_m", "inlier_m",
+                     "max_score_m"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name}: expected > 0 m, got {value!r}")
@@ -112,7 +113,8 @@ class PartLocator:
         _, first = np.unique(keys, axis=0, return_index=True)
         self._sparse = np.sort(first)  # one model sample per voxel, for verification
 
-    def locate(self, depth_m: NDArray[np.floating], camera_matrix_px: FloatArray, camera2base: FloatArray) -> PartEstimate:
+    def locate(self, depth_m: NDArray[np.floating], camera_matrix_px: FloatArray,
+               camera2base: FloatArray) -> PartEstimate:
         """The part pose in ``base`` from one depth image (H, W) m with its K (3, 3) and the
         camera's pose (4, 4). Raises PartNotFound (with the step and the numbers). Blocks
         ~0.2-1 s."""
@@ -175,9 +177,12 @@ class PartLocator:
                                f"hypothesis rests upright on the table ({tried} aligned)")
         timings["hypotheses"] = time.perf_counter() - t0
         _, pose, k, seg = best
-        near = cKDTree(seg).query(points, distance_upper_bound=2 * s.voxel_m)[0] < np.inf
-        near &= plane.signed_distance_m(points) > s.above_plane_m
-        fine = voxel_downsample(points[near], s.refine_voxel_m)
+        margin = 2 * s.voxel_m
+        box = np.all((points > seg.min(axis=0) - margin) & (points < seg.max(axis=0) + margin), axis=1)
+        local = points[box]
+        near = cKDTree(seg).query(local, distance_upper_bound=margin)[0] < np.inf
+        near &= plane.signed_distance_m(local) > s.above_plane_m
+        fine = voxel_downsample(local[near], s.refine_voxel_m)
         fit = icp_scene_to_model(fine, self.model.points, self.model.normals, pose, s.refine_distances_m,
                                  model_tree=self._tree)
         check = self._verify(fit.part2scene, fine, estimate_normals(fine, eye), depth_m, camera_matrix_px, cam, plane)

@@ -7,6 +7,7 @@ outside (normals point out of the material), as CAD exports write them.
 
 from __future__ import annotations
 
+import itertools
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -71,7 +72,7 @@ def load_obj_mesh(path: str | Path, unit_m: float = 1.0) -> tuple[FloatArray, ND
             resolved = [i - 1 if i > 0 else n + i for i in idx]
             if any(not 0 <= i < n for i in resolved):
                 raise FileFormatError(f"{p}:{lineno}: face: vertex index out of range 1..{n} in {raw.strip()!r}")
-            for a, b in zip(resolved[1:-1], resolved[2:], strict=True):
+            for a, b in itertools.pairwise(resolved):
                 faces.append((resolved[0], a, b))
             if len(faces) > MAX_FACES:
                 raise FileFormatError(f"{p}:{lineno}: more than {MAX_FACES} faces")

@@ -106,6 +106,6 @@ def icp_scene_to_model(scene: FloatArray, model_points: FloatArray, model_normal
             scene2part = _se3_exp(xi) @ scene2part
             rms = float(np.sqrt(np.average(r_plane ** 2, weights=w))) if w.sum() > 0 else float("inf")
             frac = float(ok.mean())
-            if np.linalg.norm(xi[:3]) < 1e-5 and np.linalg.norm(xi[3:]) < 1e-6:
+            if np.linalg.norm(xi[:3]) < 2e-5 and np.linalg.norm(xi[3:]) < 3e-6:  # 0.001 deg, 3 um
                 break
     return IcpResult(np.linalg.inv(scene2part), rms, frac, it)

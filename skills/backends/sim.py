@@ -149,7 +149,7 @@ class SimBackendFactory:
     settings_model = SimSettings
 
     def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> Any:
-        settings = settings or SimSettings()
+        settings = settings or SimSettings.model_validate({})
         if settings.layout == "peg_in_hole":  # the peg-in-hole table (docs/peg_in_hole.md)
             from skills.backends.sim_pih import PihSimBackend
 

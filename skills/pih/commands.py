@@ -48,8 +48,8 @@ class DemoCommand:
 
     def configure(self, parser: argparse.ArgumentParser) -> None:
         sub = parser.add_subparsers(dest="demo_command", metavar="record|check|model")
-        rec = sub.add_parser("record", help="record a demonstration", formatter_class=argparse.RawDescriptionHelpFormatter,
-                             description=self.description)
+        rec = sub.add_parser("record", help="record a demonstration", description=self.description,
+                             formatter_class=argparse.RawDescriptionHelpFormatter)
         src = rec.add_mutually_exclusive_group(required=True)
         src.add_argument("--sim", action="store_true", help="the scripted demonstrator on the simulated table")
         src.add_argument("--backend", help="a robot backend with freedrive (e.g. ur)")
@@ -169,7 +169,8 @@ class DemoCommand:
         d = report.demonstration
         print(f"recorded {len(d.t_s)} samples ({d.duration_s:.2f} s, steps: {' -> '.join(report.steps)}) to "
               f"{args.output}", file=self.out)
-        print(f"  hole found {report.hole_estimate_error_mm:.2f} mm / {report.hole_estimate_error_deg:.2f} deg from the "
+        print(f"  hole found {report.hole_estimate_error_mm:.2f} mm / {report.hole_estimate_error_deg:.2f} deg "
+              f"from the "
               f"truth; grasp error {report.grasp_error_mm:.2f} mm / {report.grasp_error_deg:.2f} deg; final depth "
               f"{report.final_depth_mm:.1f} mm; peak |F| {report.peak_force_n:.1f} N; {report.sim_time_s:.1f} s "
               f"simulated in {report.wall_time_s:.1f} s wall", file=self.out)
@@ -229,7 +230,8 @@ class DemoCommand:
 
         old = signal.signal(signal.SIGINT, handler)
         try:
-            print(f"hands off the tool for 1 s (taring), then guide the peg; Ctrl-C ends (at most {args.duration_s:g} s)",
+            print(f"hands off the tool for 1 s (taring), then guide the peg; Ctrl-C ends (at most "
+                  f"{args.duration_s:g} s)",
                   file=self.out, flush=True)
             recorder = record_freedrive(backend.robot, backend.step, hole2base, args.rate_hz, args.duration_s,
                                         lambda: stop["now"])

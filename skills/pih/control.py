@@ -66,7 +66,7 @@ class OffsetTable:
 
     @classmethod
     def zeros(cls, duration_s: float, dt_s: float) -> OffsetTable:
-        return cls(dt_s, np.zeros((int(math.ceil(duration_s / dt_s)) + 1, 6)))
+        return cls(dt_s, np.zeros((math.ceil(duration_s / dt_s) + 1, 6)))
 
     def at(self, s: float) -> FloatArray:
         """Linear interpolation at DMP time ``s`` (held beyond the ends)."""

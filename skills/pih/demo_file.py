@@ -44,9 +44,10 @@ COLUMNS = ("t_s", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "fx_n", "fy_n", "
 MAX_BYTES = 30_000_000
 MAX_ROWS = 200_000
 MIN_ROWS = 10
-_REQUIRED = {"format": str, "version": int, "task": str, "peg": str, "hole": str, "rate_hz": (int, float),
+_REQUIRED: dict[str, type | tuple[type, ...]] = {
+    "format": str, "version": int, "task": str, "peg": str, "hole": str, "rate_hz": (int, float),
              "frame": str, "wrench_frame": str, "hole2base": list}
-_OPTIONAL = {"source": str, "command": str, "created": str, "notes": str}
+_OPTIONAL: dict[str, type] = {"source": str, "command": str, "created": str, "notes": str}
 
 
 class DemoFileError(ValueError):
@@ -142,7 +143,8 @@ def _parse_header(path: Path, lines: list[str]) -> dict[str, Any]:
         if key not in data:
             raise DemoFileError(f"{path}:2: header: missing field '{key}' (required: {', '.join(_REQUIRED)})")
         if not isinstance(data[key], kind) or isinstance(data[key], bool):
-            raise _header_error(path, keys[key], 1, f"header field '{key}': expected {getattr(kind, '__name__', 'a number')}, "
+            expected = getattr(kind, "__name__", "a number")
+            raise _header_error(path, keys[key], 1, f"header field '{key}': expected {expected}, "
                                                     f"found {data[key]!r}")
     for key in data:
         if key not in _REQUIRED and key not in _OPTIONAL:

@@ -248,7 +248,8 @@ class ScriptedDemonstrator:
                                                                                     or moment > 0.3):
             ended = True  # the peg's side met the hole's edge
         if name in ("rotate_align", "insert", "rotate_partial"):
-            # the person's hand yields to side forces in the hole's x, y (a soft wrist); the feel is the change since the step began
+            # the person's hand yields to side forces in the hole's x, y (a soft wrist); the feel is
+            # the change since the step began
             f_hole = self._last_rot @ invert(self.tip2tcp)[:3, :3] @ (wrench_tcp[:3] - self._f0[:3])
             self._yield[:2] += dt_s * 0.0004 * f_hole[:2]
             self._yield[:2] = np.clip(self._yield[:2], -0.0015, 0.0015)

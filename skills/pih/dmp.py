@@ -125,7 +125,7 @@ class CartesianDmp:
         tau = float(t[-1])
         self.tau_s = tau
         dt = float(np.median(np.diff(t)))
-        window = min(n - (1 - n % 2), max(5, int(round(0.06 / dt)) | 1))
+        window = min(n - (1 - n % 2), max(5, round(0.06 / dt) | 1))
         rots = Rotation.from_quat(q_xyzw)
         # smooth positions, and rotations as rotation vectors relative to the start (small angles)
         r0 = rots[0]
@@ -133,20 +133,20 @@ class CartesianDmp:
         p_s = savgol_filter(p, window, 3, axis=0)
         rel_s = savgol_filter(rel, window, 3, axis=0)
         rots_s = Rotation.from_rotvec(rel_s) * r0
-        v = np.gradient(p_s, t, axis=0)
-        a = np.gradient(v, t, axis=0)
+        v = np.asarray(np.gradient(p_s, t, axis=0))
+        a = np.asarray(np.gradient(v, t, axis=0))
         mats = rots_s.as_matrix()
         omega = np.zeros((n, 3))
         step = Rotation.from_matrix(mats[1:] @ np.transpose(mats[:-1], (0, 2, 1))).as_rotvec() / np.diff(t)[:, None]
         omega[1:-1] = (step[1:] + step[:-1]) / 2
         omega[0], omega[-1] = step[0], step[-1]
-        alpha_dot = np.gradient(omega, t, axis=0)
+        alpha_dot = np.asarray(np.gradient(omega, t, axis=0))
         self.start_position, self.goal_position = p_s[0].copy(), p_s[-1].copy()
         self.start_rot, self.goal_rot = mats[0].copy(), mats[-1].copy()
         err_o = Rotation.from_matrix(self.goal_rot @ np.transpose(mats, (0, 2, 1))).as_rotvec()
         f_p = tau ** 2 * a - g.alpha_z * (g.beta_z * (self.goal_position - p_s) - tau * v)
         f_o = tau ** 2 * alpha_dot - g.alpha_z * (g.beta_z * err_o - tau * omega)
-        m = max(20, int(math.ceil(self.basis_per_s * tau)))
+        m = max(20, math.ceil(self.basis_per_s * tau))
         self.centres_ = np.exp(-g.alpha_x * np.linspace(0.0, 1.0, m))
         gaps = np.abs(np.diff(self.centres_))
         self.widths_ = 1.0 / (np.concatenate([gaps, gaps[-1:]]) ** 2) * 0.5
@@ -173,7 +173,7 @@ class CartesianDmp:
         if ds <= 0:
             return state
         g, tau = self.gains, self.tau_s
-        n = max(1, int(math.ceil(ds / self.substep_s)))
+        n = max(1, math.ceil(ds / self.substep_s))
         h = ds / n
         for _ in range(n):
             f = self.forcing(state.x)
@@ -193,7 +193,7 @@ class CartesianDmp:
         (K, 3, 3), every ``dt_s`` until ``tau + extra_s``."""
         st = self.start()
         times, ys, rs = [0.0], [st.y.copy()], [st.rot.copy()]
-        k = int(math.ceil((self.tau_s + extra_s) / dt_s))
+        k = math.ceil((self.tau_s + extra_s) / dt_s)
         for _ in range(k):
             self.step(st, dt_s)
             times.append(st.s)

@@ -26,7 +26,7 @@ from hardware.interface import MotionStatus
 from hardware.transforms import invert, translation
 from skills.common import force_norm, motion_done, stop_if_moving
 from skills.pih.control import ControlGains, DmpController, OffsetTable
-from skills.pih.demo_file import Demonstration, DemoFileError, load_demonstration
+from skills.pih.demo_file import DemoFileError, Demonstration, load_demonstration
 from skills.pih.dmp import CartesianDmp
 from skills.pih.learning import LearningFileError, LearningState, load_learning, save_learning
 from skills.pih.servo import PoseServo, ServoGains
@@ -86,9 +86,11 @@ class DmpInsertParams(SkillParams):
     basis_per_s: float = param(25.0, gt=2, le=200, doc="DMP basis functions per second of demonstration")
     approach_speed_mps: SpeedMps = param(0.1, doc="speed of the approach to the DMP's start")
     approach_accel_mps2: AccelMps2 = param(0.5, doc="acceleration of the approach")
-    approach_clearance_m: float = param(0.04, unit="m", ge=0, le=0.3, doc="approach via a point this far behind the start")
+    approach_clearance_m: float = param(0.04, unit="m", ge=0, le=0.3,
+                                        doc="approach via a point this far behind the start")
     settle_s: float = param(0.2, unit="s", ge=0, le=5, doc="wait at the start before the DMP runs")
-    force_gain_mm_per_s_n: float = param(0.5, unit="mm/(s N)", ge=0, le=10, doc="admittance: speed per N of force error")
+    force_gain_mm_per_s_n: float = param(0.5, unit="mm/(s N)", ge=0, le=10,
+                                         doc="admittance: speed per N of force error")
     torque_gain_deg_per_s_nm: float = param(1.0, unit="deg/(s N m)", ge=0, le=100,
                                             doc="admittance: turn rate per N m of torque error")
     alpha_px_per_n2: float = param(0.04, unit="1/N^2", ge=0, le=10, doc="phase stopping on the force error")
@@ -132,7 +134,7 @@ class DmpInsert(Skill[DmpInsertParams]):
         return frozenset([params.hole_key])
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         """A short straight demonstration in a temp dir; a hole in front of the mock's TCP."""
         import tempfile
 
@@ -303,7 +305,8 @@ class DmpInsert(Skill[DmpInsertParams]):
         ctx.publish(tm.Scalars("plots/insert/force_n", rec.wrench[:3], ("Fx", "Fy", "Fz")))
         ctx.publish(tm.Scalars("plots/insert/force_reference_n", rec.reference[:3], ("Fx demo", "Fy demo", "Fz demo")))
         ctx.publish(tm.Scalars("plots/insert/torque_nm", rec.wrench[3:], ("Mx", "My", "Mz")))
-        ctx.publish(tm.Scalars("plots/insert/torque_reference_nm", rec.reference[3:], ("Mx demo", "My demo", "Mz demo")))
+        ctx.publish(tm.Scalars("plots/insert/torque_reference_nm", rec.reference[3:],
+                               ("Mx demo", "My demo", "Mz demo")))
         ctx.publish(tm.Scalars("plots/insert/phase", [rec.phase, rec.s / self._ctl.duration_s, rec.speed],
                                ("phase x", "DMP time / duration", "phase speed")))
         ctx.publish(tm.Scalars("plots/insert/admittance", [*(rec.delta[:3] * 1000), *np.degrees(rec.delta[3:])],

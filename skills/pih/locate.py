@@ -45,7 +45,8 @@ ModelFile = Annotated[MissionFile, AfterValidator(_model_ok)]
 
 class LocatePartParams(SkillParams):
     model: ModelFile = param(doc="the part's mesh (OBJ, metres, part frame; e.g. assets/cranfield_faceplate.obj)")
-    hole2part: PoseParam = param(doc="the target hole's frame in the part frame (origin at the opening, z into the hole)")
+    hole2part: PoseParam = param(doc="the target hole's frame in the part frame (origin at the opening, z into "
+                                     "the hole)")
     upright_axis: tuple[float, float, float] | None = param(
         (0.0, 0.0, 1.0), doc="the model axis pointing away from the table when the part rests on it (null: any)")
     voxel_m: float = param(0.005, unit="m", gt=0.001, le=0.05, doc="downsampling resolution (the paper: 5 mm)")
@@ -82,7 +83,7 @@ class LocatePart(Skill[LocatePartParams]):
     writes = ("part2base", "hole2base")
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         """A box-shaped part written to a temp dir (the mock robot has no depth camera)."""
         import tempfile
         from pathlib import Path
@@ -112,14 +113,15 @@ class LocatePart(Skill[LocatePartParams]):
         p = self.params
         if ctx.now_s() - self._t0 < p.settle_s:
             return RUNNING
-        if not isinstance(ctx.robot, DepthCamera):
+        camera = ctx.robot if isinstance(ctx.robot, DepthCamera) else None
+        if camera is None:
             return Done("failed", f"the robot ({type(ctx.robot).__name__}) has no depth camera (capture_depth); "
                                   "locate_part needs one, e.g. the sim backend with layout: peg_in_hole")
         if p.zero_ft and not self._zeroed:
             ctx.robot.zero_ft()
             self._zeroed = True
         self._tried += 1
-        frame = ctx.robot.capture_depth()
+        frame = camera.capture_depth()
         ctx.publish(tm.Image("camera/image", depth_colormap(frame.depth_m), jpeg_quality=85))
         k = np.asarray(frame.intrinsics.camera_matrix, float)
         try:

@@ -76,7 +76,8 @@ def record_freedrive(robot: Any, step: Callable[[float], None], hole2base: Float
     newest state; this function paces it by the wall clock). Freedrive is left and the robot
     stopped whatever happens. Blocks for the recording (at most ``duration_s + settle_s``).
     Raises RecordingError if the robot cannot be hand-guided."""
-    if not isinstance(robot, Freedrive):
+    guided = robot if isinstance(robot, Freedrive) else None
+    if guided is None:
         raise RecordingError(f"{type(robot).__name__} has no freedrive (set_freedrive); hand guiding needs a "
                              "robot that provides it, e.g. the ur backend")
     period = 1.0 / rate_hz
@@ -86,7 +87,7 @@ def record_freedrive(robot: Any, step: Callable[[float], None], hole2base: Float
         step(period)
         time.sleep(period)
     robot.zero_ft()
-    robot.set_freedrive(True)
+    guided.set_freedrive(True)
     try:
         start = time.monotonic()
         next_t = start
@@ -96,6 +97,6 @@ def record_freedrive(robot: Any, step: Callable[[float], None], hole2base: Float
             next_t += period
             time.sleep(max(0.0, next_t - time.monotonic()))
     finally:
-        robot.set_freedrive(False)
+        guided.set_freedrive(False)
         robot.stop()
     return recorder

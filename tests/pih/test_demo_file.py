@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from skills.pih import demo_file
-from skills.pih.demo_file import Demonstration, DemoFileError, load_demonstration, save_demonstration
+from skills.pih.demo_file import DemoFileError, Demonstration, load_demonstration, save_demonstration
 
 ASSETS = Path(__file__).resolve().parents[2] / "missions" / "assets"
 
@@ -72,7 +72,8 @@ def test_bad_rows_are_refused_with_the_line(tmp_path, edit, message):
 
 
 @pytest.mark.parametrize(("edit", "message"), [
-    (lambda ls: ls.__setitem__(ls.index("# peg: round"), "# peg: hexagon"), "header field 'peg': expected round or square"),
+    (lambda ls: ls.__setitem__(ls.index("# peg: round"), "# peg: hexagon"),
+     "header field 'peg': expected round or square"),
     (lambda ls: ls.__setitem__(ls.index("# frame: hole"), "# frame: base"), "header field 'frame'"),
     (lambda ls: ls.insert(3, "# colour: red"), "header: unknown field 'colour'"),
     (lambda ls: ls.__setitem__(0, "t_s,x_m"), ":1: expected the first line"),

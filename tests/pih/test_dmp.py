@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -65,5 +66,5 @@ def test_a_dmp_without_forcing_is_a_critically_damped_spring():
     for _ in range(300):
         dmp.step(st, 0.05)
         gaps.append(float(np.linalg.norm(st.y - dmp.goal_position)))
-    assert all(b <= a + 1e-12 for a, b in zip(gaps, gaps[1:]))  # no overshoot
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(gaps))  # no overshoot
     assert gaps[-1] < 1e-5

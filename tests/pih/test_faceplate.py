@@ -41,7 +41,8 @@ def test_the_holes_are_free_and_the_plate_is_solid():
         ring = hole.size_m / 2 + 0.5 * hole.chamfer_m - 0.0003
         ang = np.linspace(0, 2 * math.pi, 60)
         if hole.shape == "square":
-            edge = np.column_stack([cx + ring * np.clip(2 * np.cos(ang), -1, 1), cy + ring * np.clip(2 * np.sin(ang), -1, 1)])
+            edge = np.column_stack([cx + ring * np.clip(2 * np.cos(ang), -1, 1),
+                                    cy + ring * np.clip(2 * np.sin(ang), -1, 1)])
         else:
             edge = np.column_stack([cx + ring * np.cos(ang), cy + ring * np.sin(ang)])
         assert not inside_any(np.column_stack([edge, np.full(len(edge), z)]), boxes).any(), name

@@ -48,7 +48,7 @@ def test_ransac_finds_the_table_under_clutter():
 
 def test_euclidean_clusters_split_separate_objects():
     grid = np.stack(np.meshgrid(*[np.arange(0, 0.05, 0.005)] * 3), axis=-1).reshape(-1, 3)  # 1000 points
-    a, b = grid, grid[:500] + [0.2, 0, 0]
+    a, b = grid, grid[:500] + np.array([0.2, 0, 0])
     speck = np.array([[1.0, 1.0, 1.0]])
     groups = euclidean_clusters(np.vstack([a, b, speck]), 0.012, 10, 10000)
     assert [len(g) for g in groups] == [1000, 500]

@@ -102,7 +102,7 @@ class PegInHoleCell:
     """
 
     def __init__(self, config: CellConfig | None = None, seed: int = 0, limits: SafetyLimits | None = None) -> None:
-        self.config = config or CellConfig(layout="peg_in_hole")
+        self.config = config or CellConfig.model_validate({"layout": "peg_in_hole"})
         self.seed = seed
         self.limits = limits or SafetyLimits()
         cfg, pih = self.config, self.config.peg_in_hole
@@ -127,7 +127,7 @@ class PegInHoleCell:
             self.capture_color, self.depth_intrinsics, (cfg.robot.position_gain, cfg.robot.velocity_gain),
             depth_fn=self.capture_depth)
         self._closed = False
-        n_settle = int(round(SETTLE_S * cfg.physics.rate_hz))
+        n_settle = round(SETTLE_S * cfg.physics.rate_hz)
         for _ in range(n_settle // 8):
             self.robot.control_tick(8, self._physics_step)
         self.robot.time_s = 0.0
@@ -153,15 +153,16 @@ class PegInHoleCell:
         if self._closed:
             raise HardwareFault("the cell is closed; expected step() before close()")
         n = dt_s * self.config.physics.rate_hz
-        n_int = int(round(n))
+        n_int = round(n)
         if n_int < 1 or abs(n - n_int) > 1e-6 * max(1.0, n):
-            raise HardwareError(f"expected dt_s to be a whole multiple of the physics period {self.physics_dt_s:.6f} s, "
+            raise HardwareError(f"expected dt_s to be a whole multiple of the physics period "
+                                f"{self.physics_dt_s:.6f} s, "
                                 f"got {dt_s!r} s = {n:.3f} physics steps")
         self.robot.control_tick(n_int, self._physics_step)
 
     def run_until_settled(self, timeout_s: float = 30.0, dt_s: float = 0.008) -> MotionStatus:
         """Step while the robot moves (at most ``timeout_s`` simulated seconds). Blocking helper."""
-        for _ in range(int(round(timeout_s / dt_s))):
+        for _ in range(round(timeout_s / dt_s)):
             if self.robot.engine.status is not MotionStatus.MOVING:
                 break
             self.step(dt_s)
@@ -169,7 +170,7 @@ class PegInHoleCell:
 
     def run(self, duration_s: float, dt_s: float = 0.008) -> None:
         """Step for ``duration_s`` with control period ``dt_s`` (blocking helper)."""
-        for _ in range(int(round(duration_s / dt_s))):
+        for _ in range(round(duration_s / dt_s)):
             self.step(dt_s)
 
     def close(self) -> None:
@@ -196,7 +197,8 @@ class PegInHoleCell:
     def capture_color(self) -> CameraFrame:
         """The depth camera's colour image (TinyRenderer, no noise)."""
         intr: CameraIntrinsics = self.depth_intrinsics
-        img = cam.render_rgb(self.scene.client, intr, self.camera2base_true, 0.05, 5.0, (0.3, 0.2, 1.0), (0.6, 0.5, 0.05))
+        img = cam.render_rgb(self.scene.client, intr, self.camera2base_true, 0.05, 5.0, (0.3, 0.2, 1.0),
+                             (0.6, 0.5, 0.05))
         return CameraFrame(img, intr, self.time_s)
 
     # ------------------------------------------------------------------ truth

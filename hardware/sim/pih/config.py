@@ -63,7 +63,8 @@ class FaceplateSettings(_Model):
             cx, cy = hole.center_xy_m
             if abs(cx) + reach > half[0] - 0.002 or abs(cy) + reach > half[1] - 0.002:
                 raise ValueError(f"holes.{name}: its walls (reach {reach * 1000:.1f} mm from the centre) "
-                                 f"must stay inside the {self.size_m[0] * 1000:.0f} x {self.size_m[1] * 1000:.0f} mm plate")
+                                 f"must stay inside the {self.size_m[0] * 1000:.0f} x "
+                                 f"{self.size_m[1] * 1000:.0f} mm plate")
         names = sorted(cells)
         for i, a in enumerate(names):
             for b in names[i + 1:]:
@@ -186,9 +187,9 @@ class PegInHoleSettings(_Model):
         description="joint angles at start, rad (peg pointing down at (0.25, -0.30, 0.35) m, "
                     "out of the depth camera's view of the faceplate)")
     table_top_z_m: float = Field(0.0, ge=-0.5, le=0.5, description="height of the table top in base, m")
-    faceplate: FaceplateSettings = Field(FaceplateSettings(), description="the Cranfield faceplate")
-    peg: PegSettings = Field(PegSettings(), description="the pegs; shape says which one is held")
-    gripper: GripperSettings = Field(GripperSettings(), description="compliance of the grasp")
-    depth_camera: DepthCameraSettings = Field(DepthCameraSettings(), description="fixed depth camera")
-    randomization: PihRandomizationSettings = Field(PihRandomizationSettings(),
+    faceplate: FaceplateSettings = Field(FaceplateSettings.model_validate({}), description="the Cranfield faceplate")
+    peg: PegSettings = Field(PegSettings.model_validate({}), description="the pegs; shape says which one is held")
+    gripper: GripperSettings = Field(GripperSettings.model_validate({}), description="compliance of the grasp")
+    depth_camera: DepthCameraSettings = Field(DepthCameraSettings.model_validate({}), description="fixed depth camera")
+    randomization: PihRandomizationSettings = Field(PihRandomizationSettings.model_validate({}),
                                                     description="seeded scene randomization")

@@ -12,6 +12,7 @@ boxes. The hole is the region all those boxes leave free; the table closes it at
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -106,9 +107,9 @@ def _plain_rectangles(fp: FaceplateSettings) -> list[tuple[float, float, float, 
     xs = sorted({-lx, lx, *(v for q in squares for v in q[:2])})
     ys = sorted({-ly, ly, *(v for q in squares for v in q[2:])})
     out = []
-    for y0, y1 in zip(ys[:-1], ys[1:], strict=True):
+    for y0, y1 in itertools.pairwise(ys):
         run: list[float] | None = None
-        for x0, x1 in zip(xs[:-1], xs[1:], strict=True):
+        for x0, x1 in itertools.pairwise(xs):
             mx, my = (x0 + x1) / 2, (y0 + y1) / 2
             inside = any(q[0] < mx < q[1] and q[2] < my < q[3] for q in squares)
             if inside:
@@ -167,7 +168,7 @@ class _MeshBuilder:
 
     def add(self, points: FloatArray) -> list[int]:
         start = len(self.vertices)
-        self.vertices += [tuple(map(float, p)) for p in points]
+        self.vertices += [(float(p[0]), float(p[1]), float(p[2])) for p in points]
         return list(range(start, start + len(points)))
 
     def quad(self, a: int, b: int, c: int, d: int) -> None:

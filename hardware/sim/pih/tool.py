@@ -46,13 +46,14 @@ def tool_config(cfg: CellConfig) -> CellConfig:
     nominal TCP and the spring dampers match this tool."""
     pih = cfg.peg_in_hole
     g = pih.gripper
-    mount = MountSettings(lateral_stiffness_npm=g.lateral_stiffness_npm, axial_stiffness_npm=g.axial_stiffness_npm,
-                          tilt_stiffness_nmprad=g.tilt_stiffness_nmprad, damping_ratio=g.damping_ratio,
-                          lateral_travel_m=g.lateral_travel_m, axial_travel_m=g.axial_travel_m,
-                          tilt_travel_deg=g.tilt_travel_deg)
-    plug = PlugSettings(length_m=g.body_length_m + pih.peg.length_m, mass_kg=pih.peg.mass_kg,
-                        friction=pih.peg.friction)
-    socket = SocketSettings(plug_shape=pih.peg.shape, plug_diameter_m=pih.peg.width_m)
+    mount = MountSettings.model_validate({
+        "lateral_stiffness_npm": g.lateral_stiffness_npm, "axial_stiffness_npm": g.axial_stiffness_npm,
+        "tilt_stiffness_nmprad": g.tilt_stiffness_nmprad, "damping_ratio": g.damping_ratio,
+        "lateral_travel_m": g.lateral_travel_m, "axial_travel_m": g.axial_travel_m,
+        "tilt_travel_deg": g.tilt_travel_deg})
+    plug = PlugSettings.model_validate({"length_m": g.body_length_m + pih.peg.length_m, "mass_kg": pih.peg.mass_kg,
+                                        "friction": pih.peg.friction})
+    socket = SocketSettings.model_validate({"plug_shape": pih.peg.shape, "plug_diameter_m": pih.peg.width_m})
     return cfg.model_copy(update={"mount": mount, "plug": plug, "socket": socket})
 
 
