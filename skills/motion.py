@@ -2,23 +2,25 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
-from pydantic import model_validator
+from pydantic import BaseModel, model_validator
 from scipy.spatial.transform import Rotation
 
+from executive.mission import LimitsSpec
 from executive.params import AccelMps2, ForceN, JointAccelRadps2, JointSpeedRadps, SpeedMps, param
-from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus, StopCause
+from hardware.kinematics import UR5_JOINT_LIMITS_RAD
 from skills.common import Vec3, Vec6, force_norm, motion_done, stop_if_moving
 
 
-class MotionSkill(Skill):  # type: ignore[type-arg]
+class MotionSkill(Skill):
     """Base of skills that send one motion command in ``start``: done when the motion is,
     'failed' on a protective stop or an unexpected stop; ``stop`` brakes a running motion."""
 
-    outcomes = ("succeeded",)
+    outcomes: ClassVar[tuple[str, ...]] = ("succeeded",)
 
     def tick(self, ctx: SkillContext) -> Status:
         return motion_done(ctx.robot.state(), self.name) or RUNNING
@@ -40,8 +42,16 @@ class MoveJoints(MotionSkill):
     Params = MoveJointsParams
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"q_rad": [3.404, -2.0, 2.2, -3.267, -1.8332, 0.0], "speed_radps": 1.0}, {}
+
+    @classmethod
+    def check_params(cls, params: BaseModel, limits: LimitsSpec) -> list[tuple[str, str]]:
+        assert isinstance(params, MoveJointsParams)
+        for i, (q, (lo, hi)) in enumerate(zip(params.q_rad, UR5_JOINT_LIMITS_RAD, strict=True)):
+            if not lo <= q <= hi:
+                return [(f"q_rad[{i}]", f"expected a joint angle in [{lo:.4f}, {hi:.4f}] rad, found {q:g}")]
+        return []
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params
@@ -74,7 +84,7 @@ class MoveToPose(MotionSkill):
     Params = MoveToPoseParams
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         target = np.eye(4)
         target[:3, :3] = Rotation.from_rotvec([0.0, np.pi / 2, 0.0]).as_matrix()
         target[:3, 3] = (0.45, 0.15, 0.5)
@@ -83,6 +93,18 @@ class MoveToPose(MotionSkill):
     @classmethod
     def blackboard_reads(cls, params: MoveToPoseParams) -> frozenset[str]:  # type: ignore[override]
         return frozenset([params.pose_key]) if params.pose_key else frozenset()
+
+    @classmethod
+    def check_params(cls, params: BaseModel, limits: LimitsSpec) -> list[tuple[str, str]]:
+        assert isinstance(params, MoveToPoseParams)
+        if params.position_m is None:
+            return []
+        box = limits.workspace_m
+        for i, axis in enumerate("xyz"):
+            if not box.min_m[i] <= params.position_m[i] <= box.max_m[i]:
+                return [(f"position_m[{i}]", f"expected {axis} inside limits.workspace_m [{box.min_m[i]:g}, "
+                                             f"{box.max_m[i]:g}] m, found {params.position_m[i]:g} m")]
+        return []
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params
@@ -113,11 +135,18 @@ class MoveRelative(MotionSkill):
 
     name = "move_relative"
     Params = MoveRelativeParams
-    outcomes = ("succeeded", "contact")
+    outcomes: ClassVar[tuple[str, ...]] = ("succeeded", "contact")
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"offset_m": [0.0, 0.0, 0.02], "speed_mps": 0.05}, {}
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        assert isinstance(params, MoveRelativeParams)
+        if params.stop_on_force_n is None:
+            return []
+        return [GuardedMotion(params.speed_mps, params.stop_on_force_n, "hardware", "speed_mps")]
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params

@@ -145,7 +145,7 @@ def housing_visual_obj(cfg: CellConfig, segments_per_side: int = 4) -> str:
     faces += [(last + i + 1, last + (i + 1) % m + 1, centre) for i in range(m)]
     for f in faces:
         lines.append("f {} {} {}".format(*f))
-        lines.append("f {} {} {}".format(f[0], f[2], f[1]))
+        lines.append(f"f {f[0]} {f[2]} {f[1]}")
     return "\n".join(lines) + "\n"
 
 
@@ -210,7 +210,8 @@ def port_urdf_text(cfg: CellConfig, detent_torque_nm: float, tag_mesh_path: str,
 
 
 class CoverDetent:
-    """Runs the bistable detent of the cover hinge (call :meth:`update` once per control tick).
+    """Runs the bistable detent of the cover hinge (call :meth:`update` once per controller
+    cycle, 125 Hz).
 
     Args:
         client: PyBullet client id; body: port body id; joint: hinge joint index.

@@ -9,11 +9,13 @@ from typing import Any
 from pydantic import Field
 
 from executive import telemetry as tm
+from executive.backend import ContactModel
 from executive.mission import LimitsSpec
 from executive.params import JointsRad, StrictModel, UnitVec3, Vec3M
 from hardware.mock import DEFAULT_HOME_Q_RAD, MockRobot, VirtualWall
+from hardware.safety import release_contact
 from hardware.transforms import translation
-from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
+from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits
 
 
 class WallSettings(StrictModel):
@@ -59,6 +61,10 @@ class MockBackend:
     def safe_stop(self) -> None:
         self.robot.stop()
 
+    def make_safe(self, timeout_s: float) -> tuple[bool, str]:
+        """Unlock a protective stop and back off a contact (blocks; steps the mock)."""
+        return release_contact(self.robot, self.robot.step, dt_s=MAKE_SAFE_DT_S, timeout_s=timeout_s)
+
     def telemetry(self, tick: int) -> Sequence[tm.Record]:
         return self._telemetry.records(tick, self.robot.state())
 
@@ -78,6 +84,13 @@ class MockBackendFactory:
 
     name = "mock"
     settings_model = MockSettings
+
+    @staticmethod
+    def contact_model(settings: MockSettings) -> ContactModel | None:
+        """The wall's spring, checked at the mock's 1 kHz "physics rate"; no wall, no contact."""
+        if settings.wall is None:
+            return None
+        return ContactModel(settings.wall.stiffness_npm, MockRobot.PHYSICS_DT_S)
 
     def create(self, settings: MockSettings | None, limits: LimitsSpec, seed: int) -> MockBackend:
         return MockBackend(settings or MockSettings(), limits, seed)

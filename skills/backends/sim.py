@@ -14,11 +14,13 @@ import numpy as np
 from pydantic import Field
 
 from executive import telemetry as tm
+from executive.backend import ContactModel
 from executive.mission import LimitsSpec
+from hardware.safety import release_contact
 from hardware.sim import CellConfig, ChargingCell
 from hardware.sim.tool import MOUNT_JOINTS
 from hardware.transforms import invert, pose_from_pos_quat
-from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
+from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits
 
 
 class SimSettings(CellConfig):
@@ -74,6 +76,12 @@ class SimBackend:
     def safe_stop(self) -> None:
         if not self._closed:
             self.robot.stop()
+
+    def make_safe(self, timeout_s: float) -> tuple[bool, str]:
+        """Unlock a protective stop and back off a contact (blocks; steps the cell)."""
+        if self._closed:
+            return True, ""
+        return release_contact(self.robot, self.cell.step, dt_s=MAKE_SAFE_DT_S, timeout_s=timeout_s)
 
     def telemetry(self, tick: int) -> Sequence[tm.Record]:
         state = self.robot.state()
@@ -155,6 +163,13 @@ class SimBackendFactory:
 
             return PihSimBackend(settings, limits, seed)
         return SimBackend(settings, limits, seed)
+
+    @staticmethod
+    def contact_model(settings: SimSettings) -> ContactModel:
+        """The plug mount's stiffest spring (the environment is far stiffer, so the mount sets
+        the series stiffness), checked at every physics step."""
+        mount = settings.mount
+        return ContactModel(max(mount.axial_stiffness_npm, mount.lateral_stiffness_npm), 1.0 / settings.physics.rate_hz)
 
     @staticmethod
     def check_rate(settings: SimSettings, rate_hz: float) -> str | None:

@@ -11,9 +11,10 @@ from enum import Enum
 from typing import Literal
 
 import numpy as np
+from pydantic import BaseModel
 
 from executive.params import AccelMps2, ForceN, SpeedMps, param
-from executive.skill import FAILED, RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus, StopCause
 from hardware.transforms import translation
 from skills.common import force_norm, motion_done, stop_if_moving
@@ -46,7 +47,7 @@ class Approach(MotionSkill):
     reads = ("port2base",)
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"standoff_m": 0.15}, {"port2base": _nominal_port()}
 
     def start(self, ctx: SkillContext) -> None:
@@ -82,8 +83,14 @@ class TouchCover(Skill[TouchParams]):
     writes = ("port2base", "cover_contact_m")
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {}, {"port2base": _nominal_port()}
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        assert isinstance(params, TouchParams)
+        return [GuardedMotion(params.fast_speed_mps, params.force_threshold_n, "hardware", "fast_speed_mps"),
+                GuardedMotion(params.contact_speed_mps, params.force_threshold_n, "hardware", "contact_speed_mps")]
 
     def start(self, ctx: SkillContext) -> None:
         p = self.params
@@ -118,7 +125,7 @@ class TouchCover(Skill[TouchParams]):
             return Done("no_contact", f"no contact up to {p.overshoot_m * 1000:.1f} mm past the expected face")
         return motion_done(state, self.name) or RUNNING
 
-    def _contact(self, ctx: SkillContext, state) -> Done:  # type: ignore[no-untyped-def]
+    def _contact(self, ctx: SkillContext, state) -> Done:
         p = self.params
         z = float(tcp_in_port(state, self._port)[2])
         error = z - (p.cover_face_z_m + p.compression_m)
@@ -150,7 +157,8 @@ class SlideParams(SkillParams):
     slide_speed_mps: SpeedMps = param(0.02, doc="slide speed")
     back_off_m: float = param(0.05, unit="m", gt=0, le=0.3, doc="retreat along the axis after the slide")
     probe_point_m: tuple[float, float] = param((0.0, -0.02), unit="m",
-                                               doc="a point (port x, y) the closed cover hides and the open one leaves free")
+                                               doc="a point (port x, y) the closed cover hides and the open "
+                                                   "one leaves free")
     probe_depth_m: float = param(0.0015, unit="m", gt=0, le=0.004,
                                  doc="probe this far past the closed cover face (stays in front of the housing)")
     probe_force_n: ForceN = param(4.0, doc="contact at the probe means the cover is shut")
@@ -170,8 +178,13 @@ class LSlide(Skill[SlideParams]):
     reads = ("port2base",)
 
     @classmethod
-    def contract_example(cls) -> tuple[dict, dict]:  # type: ignore[type-arg]
+    def contract_example(cls) -> tuple[dict, dict]:
         return {"slide_m": 0.01, "back_off_m": 0.01}, {"port2base": _nominal_port()}
+
+    @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        assert isinstance(params, SlideParams)
+        return [GuardedMotion(params.speed_mps, params.probe_force_n, "hardware", "speed_mps")]
 
     def start(self, ctx: SkillContext) -> None:
         self._port = np.asarray(ctx.blackboard["port2base"], float)
