@@ -168,6 +168,9 @@ class SimBackendFactory:
     def contact_model(settings: SimSettings) -> ContactModel:
         """The plug mount's stiffest spring (the environment is far stiffer, so the mount sets
         the series stiffness), checked at every physics step."""
+        if settings.layout == "peg_in_hole":  # the gripper's springs hold the peg
+            g = settings.peg_in_hole.gripper
+            return ContactModel(max(g.axial_stiffness_npm, g.lateral_stiffness_npm), 1.0 / settings.physics.rate_hz)
         mount = settings.mount
         return ContactModel(max(mount.axial_stiffness_npm, mount.lateral_stiffness_npm), 1.0 / settings.physics.rate_hz)
 

@@ -12,11 +12,12 @@ import numpy as np
 
 from executive import telemetry as tm
 from executive.mission import LimitsSpec
+from hardware.safety import release_contact
 from hardware.sim.config import CellConfig
 from hardware.sim.pih.cell import PegInHoleCell
 from hardware.sim.tool import MOUNT_JOINTS
 from hardware.transforms import invert, pose_from_pos_quat
-from skills.backends.common import RobotTelemetry, robot_model_records, safety_limits
+from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits
 
 if TYPE_CHECKING:
     from skills.backends.sim import SimSettings
@@ -77,6 +78,12 @@ class PihSimBackend:
     def safe_stop(self) -> None:
         if not self._closed:
             self.robot.stop()
+
+    def make_safe(self, timeout_s: float) -> tuple[bool, str]:
+        """Unlock a protective stop and back off a contact (blocks; steps the table)."""
+        if self._closed:
+            return True, ""
+        return release_contact(self.robot, self.cell.step, dt_s=MAKE_SAFE_DT_S, timeout_s=timeout_s)
 
     def telemetry(self, tick: int) -> Sequence[tm.Record]:
         state = self.robot.state()

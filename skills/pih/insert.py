@@ -16,11 +16,11 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-from pydantic import AfterValidator, ValidationInfo, model_validator
+from pydantic import AfterValidator, BaseModel, ValidationInfo, model_validator
 
 from executive import telemetry as tm
 from executive.params import AccelMps2, ForceN, MissionFile, SpeedMps, StrictModel, param
-from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from executive.skill import RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.errors import LimitViolation
 from hardware.interface import MotionStatus
 from hardware.transforms import invert, translation
@@ -89,6 +89,7 @@ class DmpInsertParams(SkillParams):
     approach_clearance_m: float = param(0.04, unit="m", ge=0, le=0.3,
                                         doc="approach via a point this far behind the start")
     settle_s: float = param(0.2, unit="s", ge=0, le=5, doc="wait at the start before the DMP runs")
+    max_speed_mps: SpeedMps = param(0.03, doc="fastest TCP speed the DMP execution commands")
     force_gain_mm_per_s_n: float = param(0.5, unit="mm/(s N)", ge=0, le=10,
                                          doc="admittance: speed per N of force error")
     torque_gain_deg_per_s_nm: float = param(1.0, unit="deg/(s N m)", ge=0, le=100,
@@ -134,6 +135,13 @@ class DmpInsert(Skill[DmpInsertParams]):
         return frozenset([params.hole_key])
 
     @classmethod
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
+        """The DMP execution may run into the part at up to ``max_speed_mps``; the skill reads
+        the force every tick and stops above ``max_force_n``."""
+        assert isinstance(params, DmpInsertParams)
+        return [GuardedMotion(params.max_speed_mps, params.max_force_n, "tick", "max_speed_mps")]
+
+    @classmethod
     def contract_example(cls) -> tuple[dict, dict]:
         """A short straight demonstration in a temp dir; a hole in front of the mock's TCP."""
         import tempfile
@@ -170,7 +178,7 @@ class DmpInsert(Skill[DmpInsertParams]):
         # the fitted DMP is shared (a rollout's state lives in the controller, not in the DMP)
         dmp = fitted_dmp(p.demonstration, p.basis_per_s)
         self._ctl = DmpController(dmp, self._hole2base, demo.t_s, demo.wrench, offsets, gains)
-        self._servo = PoseServo(ServoGains(max_speed_mps=min(0.1, ctx.robot.limits.max_tcp_speed_mps),
+        self._servo = PoseServo(ServoGains(max_speed_mps=min(p.max_speed_mps, ctx.robot.limits.max_tcp_speed_mps),
                                            accel_mps2=min(1.0, ctx.robot.limits.max_tcp_accel_mps2)))
         self._start = self._ctl.start_tcp2base()
         self._phase = _Phase.APPROACH
