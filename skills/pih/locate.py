@@ -147,7 +147,7 @@ class LocatePart(Skill[LocatePartParams]):
                                ("eq2 error mm", "model explained %", "segment explained %", "icp rms mm")))
         x, y, z = hole2base[:3, 3]
         yaw = math.degrees(math.atan2(part2base[1, 0], part2base[0, 0]))
-        wall = sum(est.timings_s.values()) and max(est.timings_s.values())
+        wall = max(est.timings_s.values(), default=0.0)  # the timings are cumulative
         return Done("found", f"part at ({part2base[0, 3]:.4f}, {part2base[1, 3]:.4f}) m, yaw {yaw:.2f} deg; hole at "
                              f"({x:.4f}, {y:.4f}, {z:.4f}) m; eq. (2) error {v.score_m * 1000:.2f} mm, "
                              f"{v.model_inlier_fraction:.0%} of the visible model explained; {wall:.2f} s")
