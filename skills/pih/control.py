@@ -6,7 +6,8 @@ Per control tick, with ``s`` the DMP time (seconds of the demonstration)::
 
     e       = W_measured - W_demonstrated(s)              (TCP frame, N and N m; then the hole frame)
     ds/dt   = 1 / (1 + alpha_px |e_F|^2 + alpha_pose |e_pose|^2)   (phase stopping; e_pose in mm)
-    d(delta)/dt = K (e_hole)                               (admittance: move along the excess force)
+    d(delta)/dt = K e_hole - delta / T_return              (admittance: move along the excess force,
+                                                            drift back to the plan when it is gone)
     target  = hole2base @ offset(DMP(s), learned(s) + delta)
 
 ``delta`` (6,: m, rad, hole frame) is what this run had to correct; :meth:`DmpController.learned`
@@ -35,12 +36,13 @@ class ControlGains:
 
     force_gain_mps_per_n: float = 0.0005
     torque_gain_radps_per_nm: float = 0.02
-    alpha_px_per_n2: float = 0.04
+    alpha_px_per_n2: float = 0.15
     alpha_pose_per_mm2: float = 0.5
     max_offset_m: float = 0.004
     max_offset_rad: float = math.radians(4.0)
     force_deadband_n: float = 0.3
     torque_deadband_nm: float = 0.02
+    return_time_s: float = 1.0
 
 
 @dataclass
@@ -145,7 +147,7 @@ class DmpController:
         m = _deadband(err_hole[3:], g.torque_deadband_nm)
         rate = np.concatenate([g.force_gain_mps_per_n * f, g.torque_gain_radps_per_nm * m])
         before = self.delta.copy()
-        self.delta = self.delta + dt_s * rate
+        self.delta = self.delta + dt_s * (rate - self.delta / g.return_time_s)
         self.delta[:3] = _clip_norm(self.delta[:3], g.max_offset_m)
         self.delta[3:] = _clip_norm(self.delta[3:], g.max_offset_rad)
         prev = self.plan_in_hole(s)
@@ -166,8 +168,10 @@ class DmpController:
         """True once the DMP time passed the demonstration's duration."""
         return self.state.s >= self.duration_s
 
-    def learned_next(self, gain: float) -> OffsetTable:
-        """The offsets for the next run: ``learned + gain * delta(s)`` on the learning grid."""
+    def learned_next(self, gain: float, smooth_s: float = 0.2) -> OffsetTable:
+        """The offsets for the next run: ``learned + gain * Q(delta)(s)`` on the learning grid,
+        ``Q`` a moving average over +-``smooth_s`` of DMP time (the ILC's Q-filter: what one run
+        corrected is learned, its sensor noise is not)."""
         table = self.learned
         if not self.records:
             return OffsetTable(table.dt_s, table.values.copy())
@@ -175,6 +179,11 @@ class DmpController:
         d = np.array([r.delta for r in self.records])
         grid = np.arange(len(table.values)) * table.dt_s
         added = np.column_stack([np.interp(grid, s, d[:, j]) for j in range(6)])
+        half = max(0, round(smooth_s / table.dt_s))
+        if half:
+            kernel = np.ones(2 * half + 1) / (2 * half + 1)
+            padded = np.pad(added, ((half, half), (0, 0)), mode="edge")
+            added = np.column_stack([np.convolve(padded[:, j], kernel, mode="valid") for j in range(6)])
         return OffsetTable(table.dt_s, table.values + gain * added)
 
     def rms_force_error_n(self) -> float:

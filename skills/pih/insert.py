@@ -94,7 +94,9 @@ class DmpInsertParams(SkillParams):
                                          doc="admittance: speed per N of force error")
     torque_gain_deg_per_s_nm: float = param(1.0, unit="deg/(s N m)", ge=0, le=100,
                                             doc="admittance: turn rate per N m of torque error")
-    alpha_px_per_n2: float = param(0.04, unit="1/N^2", ge=0, le=10, doc="phase stopping on the force error")
+    admittance_return_s: float = param(1.0, unit="s", gt=0.05, le=100,
+                                       doc="the admittance offset drifts back to the plan with this time constant")
+    alpha_px_per_n2: float = param(0.15, unit="1/N^2", ge=0, le=10, doc="phase stopping on the force error")
     alpha_pose_per_mm2: float = param(0.5, unit="1/mm^2", ge=0, le=100, doc="phase stopping on the tracking error")
     max_offset_mm: float = param(4.0, unit="mm", gt=0, le=20, doc="largest admittance offset")
     max_offset_deg: float = param(4.0, unit="deg", gt=0, le=20, doc="largest admittance turn")
@@ -174,7 +176,8 @@ class DmpInsert(Skill[DmpInsertParams]):
         gains = ControlGains(force_gain_mps_per_n=p.force_gain_mm_per_s_n / 1000,
                              torque_gain_radps_per_nm=math.radians(p.torque_gain_deg_per_s_nm),
                              alpha_px_per_n2=p.alpha_px_per_n2, alpha_pose_per_mm2=p.alpha_pose_per_mm2,
-                             max_offset_m=p.max_offset_mm / 1000, max_offset_rad=math.radians(p.max_offset_deg))
+                             max_offset_m=p.max_offset_mm / 1000, max_offset_rad=math.radians(p.max_offset_deg),
+                             return_time_s=p.admittance_return_s)
         # the fitted DMP is shared (a rollout's state lives in the controller, not in the DMP)
         dmp = fitted_dmp(p.demonstration, p.basis_per_s)
         self._ctl = DmpController(dmp, self._hole2base, demo.t_s, demo.wrench, offsets, gains)

@@ -2,9 +2,11 @@
 
 1. Record: the scripted demonstrator teaches the round hole in one simulated scene (seed 200).
 2. Fit: the Cartesian DMP to the recording.
-3. Seven learning cycles: the round-peg mission, run on another scene (seed 300: another faceplate
-   placement, another grasp error) with the new demonstration and a fresh learning store; each
-   success adds its correction to the store (``learning.gain`` 0.6).
+3. Seven learning cycles: the round-peg mission, run again and again on one other scene (another
+   faceplate placement, another grasp error; the paper's fixed faceplate) with the new
+   demonstration and a fresh learning store; each success adds its correction to the store
+   (``learning.gain`` 0.6). The scene is the one of seeds 300-339 whose grasp differs most from
+   the teaching scene's (the case learning is for: the demonstration does not fit it as is).
 
 Printed: per cycle the execution time, its ratio to the demonstration's, the RMS force error
 against the demonstrated wrench and the peak force; the wall time of the whole teaching (target:
@@ -35,7 +37,31 @@ from skills.pih.teach import teach_in_sim
 
 REPO = Path(__file__).resolve().parents[2]
 MISSION = REPO / "missions" / "peg_in_hole_round.yaml"
-TEACH_SEED, SCENE_SEED = 200, 300
+TEACH_SEED = 200
+CANDIDATE_SCENES = range(300, 340)
+
+
+def learning_scene(teach_seed: int) -> tuple[int, float, float]:
+    """The candidate scene whose peg tip sits farthest from where it sat when teaching (grasp
+    error difference: tip offset mm + tilt deg); (seed, mm, deg)."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from hardware.sim.pih.scenario import make_pih_scenario
+    from skills.pih.demonstrator import tip2tcp_from_grasp
+    from skills.pih.teach import teach_config
+
+    cfg = teach_config(None, "round")
+    length = cfg.peg_in_hole.peg.length_m
+    taught = tip2tcp_from_grasp(make_pih_scenario(cfg, teach_seed).grasp2mount, length)
+    best = (0, -1.0, 0.0, 0.0)
+    for seed in CANDIDATE_SCENES:
+        tip = tip2tcp_from_grasp(make_pih_scenario(cfg, seed).grasp2mount, length)
+        mm = float(np.linalg.norm(tip[:3, 3] - taught[:3, 3])) * 1000
+        deg = float(np.degrees(Rotation.from_matrix(tip[:3, :3] @ taught[:3, :3].T).magnitude()))
+        if mm + deg > best[1]:
+            best = (seed, mm + deg, mm, deg)
+    return best[0], best[2], best[3]
 
 
 def run_cycle(demo: Path, store: Path, seed: int) -> tuple[int, float]:
@@ -66,9 +92,12 @@ def main(quick: bool = False) -> list[tuple[str, str, str]]:
     sim_s = report.sim_time_s
     print(f"recorded {demo.duration_s:.2f} s of demonstration ({' -> '.join(report.steps)}), peak "
           f"{report.peak_force_n:.1f} N; DMP fit {fit_s:.2f} s wall")
+    scene, d_mm, d_deg = learning_scene(TEACH_SEED)
+    print(f"learning scene: seed {scene} (its grasp puts the peg tip {d_mm:.2f} mm / {d_deg:.2f} deg from where it "
+          f"was when teaching)")
     failures = 0
     for _ in range(cycles):
-        code, sim = run_cycle(demo_path, store, SCENE_SEED)
+        code, sim = run_cycle(demo_path, store, scene)
         sim_s += sim
         failures += code != 0
     wall = time.perf_counter() - wall0

@@ -35,8 +35,11 @@ def test_admittance_yields_to_the_excess_force():
     for _ in range(50):  # pressing with 6 N: 4 N too much, back off along -z
         ctl.tick(0.008, pose, np.array([1.5, 0.0, -6.0, 0, 0, 0]))
     d = ctl.delta
-    assert d[2] < -0.0005 and d[0] > 0.0002  # backs off, slides along +x
+    assert d[2] < -0.0005 and d[0] > 0.00015  # backs off, slides along +x
     assert np.linalg.norm(d[:3]) <= ControlGains().max_offset_m + 1e-12
+    for _ in range(500):  # the excess force is gone: the offset drifts back to the plan (1 s)
+        ctl.tick(0.008, pose, np.array([0.0, 0.0, -2.0, 0, 0, 0]))
+    assert np.linalg.norm(ctl.delta[:3]) < 0.02 * np.linalg.norm(d[:3])
 
 
 def test_learning_adds_the_correction_to_the_next_run():
@@ -44,7 +47,7 @@ def test_learning_adds_the_correction_to_the_next_run():
     pose = ctl.start_tcp2base()
     for _ in range(100):
         ctl.tick(0.008, pose, np.array([2.0, 0.0, 0.0, 0, 0, 0]))
-    nxt = ctl.learned_next(0.5)
+    nxt = ctl.learned_next(0.5, smooth_s=0.0)
     s = ctl.records[-1].s
     assert np.allclose(nxt.at(s)[:3], 0.5 * ctl.delta[:3], atol=2e-5)
     again = DmpController(ctl.dmp, np.eye(4), ctl.reference_t_s, ctl.reference_wrench, nxt, ctl.gains)
