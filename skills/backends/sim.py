@@ -19,7 +19,7 @@ from executive.mission import LimitsSpec
 from hardware.safety import release_contact
 from hardware.sim import CellConfig, ChargingCell
 from hardware.sim.tool import MOUNT_JOINTS
-from hardware.transforms import invert, pose_from_pos_quat
+from hardware.transforms import invert, pose_error, pose_from_pos_quat
 from skills.backends.common import MAKE_SAFE_DT_S, RobotTelemetry, robot_model_records, safety_limits
 
 
@@ -50,6 +50,9 @@ class SimBackend:
         self._pending: list[tm.Record] = []
         self._mount = set(MOUNT_JOINTS)
         self.estimate_errors: dict[str, tuple[float, float]] = {}
+        self.last_physics_ns = 0
+        """Wall time the last ``step`` spent in PyBullet's physics steps, ns (the runner's cycle
+        accounting reports it apart from the controller's work)."""
 
     def observe(self, record: tm.Record) -> None:
         """Compare the skills' pose estimates with the ground truth (errors go to the recording
@@ -61,14 +64,15 @@ class SimBackend:
         true_pose = {"port": truth.port2base, "tag": truth.tag2base}.get(what)
         if true_pose is None:
             return
-        error = invert(true_pose) @ np.asarray(record.matrix)
-        position_mm = float(np.linalg.norm(error[:3, 3])) * 1000
-        angle_deg = float(np.degrees(np.arccos(np.clip((np.trace(error[:3, :3]) - 1) / 2, -1.0, 1.0))))
+        error_m, error_rad = pose_error(np.asarray(record.matrix), true_pose)
+        position_mm, angle_deg = error_m * 1000, float(np.degrees(error_rad))
         self.estimate_errors[what] = (position_mm, angle_deg)
         self._pending.append(tm.Scalars(f"plots/perception/{what}_error", [position_mm, angle_deg],
                                         ("position mm", "rotation deg")))
     def step(self, dt_s: float) -> None:
+        before = self.cell.physics_ns
         self.cell.step(dt_s)
+        self.last_physics_ns = self.cell.physics_ns - before
 
     def fault(self) -> str | None:
         return self.robot.state().fault
