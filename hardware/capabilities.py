@@ -59,6 +59,7 @@ class Freedrive(Protocol):
     are refused; ``state()`` keeps reporting the pose and the wrench.
     """
 
-    def set_freedrive(self, enabled: bool) -> None:
-        """Enter (True) or leave (False) freedrive. Non-blocking; idempotent."""
+    def freedrive(self, on: bool) -> None:
+        """Enter (True) or leave (False) freedrive (``hardware.ur.robot.UrRobot.freedrive``).
+        Non-blocking; idempotent."""
         ...

@@ -3,7 +3,7 @@
 Two sources use it: the scripted demonstrator in simulation (:mod:`skills.pih.teach`) and hand
 guiding on a real arm (:func:`record_freedrive`), which needs a robot with the
 :class:`hardware.capabilities.Freedrive` capability (the ``ur`` backend's robot provides
-``set_freedrive(enabled)``: UR ``freedrive_mode()`` / ``end_freedrive_mode()``).
+``freedrive(on)``: UR ``freedrive_mode()`` / ``end_freedrive_mode()``).
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def record_freedrive(robot: Any, step: Callable[[float], None], hole2base: Float
     Raises RecordingError if the robot cannot be hand-guided."""
     guided = robot if isinstance(robot, Freedrive) else None
     if guided is None:
-        raise RecordingError(f"{type(robot).__name__} has no freedrive (set_freedrive); hand guiding needs a "
+        raise RecordingError(f"{type(robot).__name__} has no freedrive (freedrive(on)); hand guiding needs a "
                              "robot that provides it, e.g. the ur backend")
     period = 1.0 / rate_hz
     recorder = DemoRecorder(hole2base)
@@ -87,7 +87,7 @@ def record_freedrive(robot: Any, step: Callable[[float], None], hole2base: Float
         step(period)
         time.sleep(period)
     robot.zero_ft()
-    guided.set_freedrive(True)
+    guided.freedrive(True)
     try:
         start = time.monotonic()
         next_t = start
@@ -97,6 +97,6 @@ def record_freedrive(robot: Any, step: Callable[[float], None], hole2base: Float
             next_t += period
             time.sleep(max(0.0, next_t - time.monotonic()))
     finally:
-        guided.set_freedrive(False)
+        guided.freedrive(False)
         robot.stop()
     return recorder

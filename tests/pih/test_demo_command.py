@@ -56,8 +56,8 @@ class HandGuided(MockRobot):
         super().__init__(SafetyLimits(), tcp2flange=translation(z_m=0.2))
         self.freedrive_calls: list[bool] = []
 
-    def set_freedrive(self, enabled: bool) -> None:
-        self.freedrive_calls.append(enabled)
+    def freedrive(self, on: bool) -> None:
+        self.freedrive_calls.append(on)
 
 
 def test_freedrive_recording_samples_and_always_leaves_freedrive():
