@@ -197,6 +197,7 @@ class DemoCommand:
     def _record_backend(self, args: argparse.Namespace, command: str) -> int:
         from executive.errors import ChargehandError
         from executive.mission import LimitsSpec
+        from hardware.errors import HardwareError
         from executive.registry import load_backends
         from executive.validation import parse
         from perception.errors import FileFormatError
@@ -212,9 +213,13 @@ class DemoCommand:
             hole2base = YamlDocument(args.hole_pose).array("hole2base", shape=(4, 4))
         except FileFormatError as exc:
             raise ValueError(str(exc)) from None
+        base: dict[str, Any] = {"host": args.host} if args.host else {}
         try:
             factory = load_backends().get(args.backend)()
-            settings = parse(factory.settings_model, {"host": args.host} if args.host else {})
+            try:  # hand guiding needs no camera: leave it off where the backend has one (the ur backend)
+                settings = parse(factory.settings_model, {**base, "camera": {"enabled": False}})
+            except ChargehandError:
+                settings = parse(factory.settings_model, base)
         except ChargehandError as exc:
             raise ValueError(f"--backend {args.backend}: {exc}") from None
         try:
@@ -241,6 +246,9 @@ class DemoCommand:
         except RecordingError as exc:
             print(f"chargehand demo: recording failed: {exc}", file=self.err)
             return EXIT_FAILED
+        except HardwareError as exc:
+            print(f"chargehand demo: hardware fault while recording: {exc}", file=self.err)
+            return EXIT_FAULT
         finally:
             signal.signal(signal.SIGINT, old)
             backend.close()

@@ -97,6 +97,8 @@ def record_freedrive(robot: Any, step: Callable[[float], None], hole2base: Float
             next_t += period
             time.sleep(max(0.0, next_t - time.monotonic()))
     finally:
-        guided.freedrive(False)
-        robot.stop()
+        try:
+            guided.freedrive(False)
+        finally:
+            robot.stop()
     return recorder
