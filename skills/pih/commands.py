@@ -197,9 +197,9 @@ class DemoCommand:
     def _record_backend(self, args: argparse.Namespace, command: str) -> int:
         from executive.errors import ChargehandError
         from executive.mission import LimitsSpec
-        from hardware.errors import HardwareError
         from executive.registry import load_backends
         from executive.validation import parse
+        from hardware.errors import HardwareError
         from perception.errors import FileFormatError
         from perception.yamlio import YamlDocument
         from skills.pih.demo_file import save_demonstration
