@@ -149,6 +149,7 @@ class DemoCommand:
         return self._record_backend(args, command)
 
     def _record_sim(self, args: argparse.Namespace, command: str) -> int:
+
         from hardware.errors import HardwareError
         from perception.pointcloud import PartNotFound
         from skills.pih.demo_file import save_demonstration
@@ -195,6 +196,8 @@ class DemoCommand:
         return sim, peg
 
     def _record_backend(self, args: argparse.Namespace, command: str) -> int:
+        from pydantic import ValidationError
+
         from executive.errors import ChargehandError
         from executive.mission import LimitsSpec
         from executive.registry import load_backends
@@ -218,9 +221,9 @@ class DemoCommand:
             factory = load_backends().get(args.backend)()
             try:  # hand guiding needs no camera: leave it off where the backend has one (the ur backend)
                 settings = parse(factory.settings_model, {**base, "camera": {"enabled": False}})
-            except ChargehandError:
+            except ValidationError:
                 settings = parse(factory.settings_model, base)
-        except ChargehandError as exc:
+        except (ChargehandError, ValidationError) as exc:
             raise ValueError(f"--backend {args.backend}: {exc}") from None
         try:
             backend = factory.create(settings, LimitsSpec(), 0)
@@ -233,6 +236,13 @@ class DemoCommand:
         def handler(signum: int, frame: FrameType | None) -> None:
             stop["now"] = True
 
+        from hardware.capabilities import Freedrive
+
+        if not isinstance(backend.robot, Freedrive):
+            backend.close()
+            print(f"chargehand demo: recording failed: {type(backend.robot).__name__} has no freedrive (freedrive(on)); "
+                  "hand guiding needs a robot that provides it, e.g. the ur backend", file=self.err)
+            return EXIT_FAILED
         old = signal.signal(signal.SIGINT, handler)
         try:
             print(f"hands off the tool for 1 s (taring), then guide the peg; Ctrl-C ends (at most "
