@@ -48,6 +48,8 @@ x-task:
     demonstration: assets/pih_square_demo.csv        # chargehand demo record --sim --peg square --seed 101
     max_force_n: 50.0
     max_lateral_force_n: 30.0
+    alpha_px_per_n2: 0.04         # gentler phase stopping: the 1 mm clearance lets the peg lean on a wall
+    max_time_factor: 4.0
     learning: {file: ../runs/learning/peg_in_hole_square.yaml, update: true, gain: 0.6}
   withdraw: &withdraw {distance_m: 0.08, speed_mps: 0.05}
 

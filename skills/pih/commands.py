@@ -240,8 +240,8 @@ class DemoCommand:
 
         if not isinstance(backend.robot, Freedrive):
             backend.close()
-            print(f"chargehand demo: recording failed: {type(backend.robot).__name__} has no freedrive (freedrive(on)); "
-                  "hand guiding needs a robot that provides it, e.g. the ur backend", file=self.err)
+            print(f"chargehand demo: recording failed: {type(backend.robot).__name__} has no freedrive "
+                  "(freedrive(on)); hand guiding needs a robot that provides it, e.g. the ur backend", file=self.err)
             return EXIT_FAILED
         old = signal.signal(signal.SIGINT, handler)
         try:
