@@ -89,7 +89,7 @@ def test_freedrive_recording_samples_and_always_leaves_freedrive():
 @pytest.mark.slow
 def test_the_shipped_demonstration_regenerates(tmp_path):
     out = tmp_path / "round.csv"
-    proc = chargehand("demo", "record", "--sim", "--peg", "round", "--seed", "100", "-o", str(out))
+    proc = chargehand("demo", "record", "--sim", "--peg", "round", "--seed", "100", "-o", str(out), timeout=1200)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "steps: pause -> touch -> pause -> rotate_align -> pause -> insert -> hold" in proc.stdout
     new, shipped = load_demonstration(out), load_demonstration(ASSETS / "pih_round_demo.csv")

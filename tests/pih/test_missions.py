@@ -21,6 +21,7 @@ from tests.executive.helpers import BIN, REPO, chargehand, rrd_verify
 ROUND = "missions/peg_in_hole_round.yaml"
 SQUARE = "missions/peg_in_hole_square.yaml"
 pytestmark = [pytest.mark.sim, pytest.mark.slow]
+RUN_TIMEOUT_S = 1200  # a run is ~15 s on an idle 2-core machine; shared machines are far slower
 
 
 def learn_set(path: Path | None) -> list[str]:
@@ -35,7 +36,7 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="module")
 def round_run(tmp_path_factory: pytest.TempPathFactory, store: Path) -> tuple[subprocess.CompletedProcess[str], Path]:
     rrd = tmp_path_factory.mktemp("pih") / "round.rrd"
-    return chargehand("run", ROUND, "--seed", "3", "--rrd", str(rrd), *learn_set(store)), rrd
+    return chargehand("run", ROUND, "--seed", "3", "--rrd", str(rrd), *learn_set(store), timeout=RUN_TIMEOUT_S), rrd
 
 
 def test_the_round_peg_goes_to_the_bottom_and_comes_out(round_run):
@@ -75,7 +76,7 @@ def test_each_success_adds_a_learning_cycle(round_run, store, tmp_path):
     first = yaml.safe_load(store.read_text())
     assert first["cycles"] == 1 and len(first["history"]) == 1
     assert any(abs(v) > 1e-5 for row in first["offsets"] for v in row[:3])  # something was learned
-    proc = chargehand("run", ROUND, "--seed", "3", "--no-rrd", "--quiet", *learn_set(store))
+    proc = chargehand("run", ROUND, "--seed", "3", "--no-rrd", "--quiet", *learn_set(store), timeout=RUN_TIMEOUT_S)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     second = yaml.safe_load(store.read_text())
     assert second["cycles"] == 2 and [h["cycle"] for h in second["history"]] == [1, 2]
@@ -86,7 +87,8 @@ def test_the_square_peg_mission_succeeds_and_a_seed_repeats_exactly(tmp_path):
     runs = []
     for name in ("a", "b"):
         rrd = tmp_path / f"{name}.rrd"
-        proc = chargehand("run", SQUARE, "--seed", "5", "--rrd", str(rrd), "--quiet", *learn_set(None))
+        proc = chargehand("run", SQUARE, "--seed", "5", "--rrd", str(rrd), "--quiet", *learn_set(None),
+                          timeout=RUN_TIMEOUT_S)
         assert proc.returncode == 0, proc.stdout + proc.stderr
         runs.append(rrd)
     s = summarize(runs[0])
@@ -100,7 +102,7 @@ def test_a_wrong_hole_estimate_fails_with_the_peg_withdrawn(tmp_path):
     rrd = tmp_path / "wrong.rrd"
     proc = chargehand("run", ROUND, "--seed", "3", "--rrd", str(rrd), "--quiet", *learn_set(None),
                       "--set", "locate.params.hole2part.translation_m=[-0.035, 0.0, 0.0]",
-                      "--set", "insert.peg_in.params.max_time_factor=1.3")
+                      "--set", "insert.peg_in.params.max_time_factor=1.3", timeout=RUN_TIMEOUT_S)
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "failing state: insert" in proc.stdout
     s = summarize(rrd)
@@ -113,7 +115,7 @@ def test_ctrl_c_during_the_insertion_withdraws_the_peg(tmp_path):
     proc = subprocess.Popen([str(BIN / "chargehand"), "run", ROUND, "--seed", "3", "--rrd", str(rrd), *learn_set(None)],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stdout is not None
-    deadline = time.time() + 300
+    deadline = time.time() + RUN_TIMEOUT_S
     line = ""
     while time.time() < deadline:
         line = proc.stdout.readline()
@@ -122,7 +124,7 @@ def test_ctrl_c_during_the_insertion_withdraws_the_peg(tmp_path):
     assert "-> insert/peg_in" in line
     time.sleep(2.0)
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=300)
+    out, err = proc.communicate(timeout=RUN_TIMEOUT_S)
     assert proc.returncode == 3, out + err
     assert rrd_verify(rrd).returncode == 0
     s = summarize(rrd)
