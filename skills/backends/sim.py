@@ -160,13 +160,21 @@ class SimBackendFactory:
     name = "sim"
     settings_model = SimSettings
 
-    def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> SimBackend:
-        return SimBackend(settings or SimSettings(), limits, seed)
+    def create(self, settings: SimSettings | None, limits: LimitsSpec, seed: int) -> Any:
+        settings = settings or SimSettings.model_validate({})
+        if settings.layout == "peg_in_hole":  # the peg-in-hole table (docs/peg_in_hole.md)
+            from skills.backends.sim_pih import PihSimBackend
+
+            return PihSimBackend(settings, limits, seed)
+        return SimBackend(settings, limits, seed)
 
     @staticmethod
     def contact_model(settings: SimSettings) -> ContactModel:
         """The plug mount's stiffest spring (the environment is far stiffer, so the mount sets
         the series stiffness), checked at every physics step."""
+        if settings.layout == "peg_in_hole":  # the gripper's springs hold the peg
+            g = settings.peg_in_hole.gripper
+            return ContactModel(max(g.axial_stiffness_npm, g.lateral_stiffness_npm), 1.0 / settings.physics.rate_hz)
         mount = settings.mount
         return ContactModel(max(mount.axial_stiffness_npm, mount.lateral_stiffness_npm), 1.0 / settings.physics.rate_hz)
 
