@@ -71,7 +71,7 @@ def _phases(transitions: list[dict[str, Any]]) -> list[PhaseSummary]:
         active = [a for a in str(row.get("active") or "").split("|") if a]
         for state in list(open_):
             if state not in active:
-                start, index = open_.pop(state)
+                _, index = open_.pop(state)
                 ended_here = row.get("source") == state
                 phases[index].end_s = t
                 phases[index].outcome = str(row.get("outcome") or "") if ended_here else "stopped"
@@ -170,7 +170,8 @@ def format_summary(s: RunSummary) -> str:
         pf = f"{ph.peak_force_n:9.1f}" if ph.peak_force_n is not None else f"{'-':>9s}"
         pl = f"{ph.peak_lateral_force_n:7.1f}" if ph.peak_lateral_force_n is not None else f"{'-':>7s}"
         why = f" - {ph.reason}" if ph.reason else ""
-        lines.append(f"{ph.state[:40]:40s} {ph.start_s:8.3f} {ph.duration_s:8.3f} {pf} {pl} {ph.corrections:4d}  {ph.outcome}{why}")
+        lines.append(f"{ph.state[:40]:40s} {ph.start_s:8.3f} {ph.duration_s:8.3f} {pf} {pl} "
+                     f"{ph.corrections:4d}  {ph.outcome}{why}")
     if s.figures:
         lines.append("")
         lines.extend(f"{k}: {v}" for k, v in s.figures.items())

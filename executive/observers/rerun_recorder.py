@@ -64,6 +64,11 @@ def default_blueprint() -> rrb.Blueprint:
     )
 
 
+def _any_values(fields: dict[str, Any]) -> rr.AnyValues:
+    """Arbitrary named scalars/strings as one ``AnyValues`` batch (``AnyValues(**kw)`` types every kwarg as bool)."""
+    return rr.AnyValues(**fields)  # mypy cannot see through a dict's value type here
+
+
 def _rgb(color: tuple[int, int, int] | None) -> Any:
     return None if color is None else [list(color)]
 
@@ -170,10 +175,10 @@ class RerunRecorder(Observer):
                 text += f"; failing state {result.failed_state}: {result.failure}"
             fields = {k: v for k, v in result.summary.items() if isinstance(v, (int, float, str, bool))}
             self.rec.log("executive/result", rr.TextLog(text, level="INFO" if result.exit_code == 0 else "WARN"),
-                         rr.AnyValues(outcome=result.outcome, exit_code=result.exit_code,
-                                      failed_state=result.failed_state or "", failure=result.failure,
-                                      sim_time_s=result.sim_time_s, wall_time_s=result.wall_time_s,
-                                      ticks=result.ticks, preempted=result.preempted, **fields))
+                         _any_values({"outcome": result.outcome, "exit_code": result.exit_code,
+                                      "failed_state": result.failed_state or "", "failure": result.failure,
+                                      "sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
+                                      "ticks": result.ticks, "preempted": result.preempted, **fields}))
         finally:
             self.close()
 
@@ -219,7 +224,7 @@ class RerunRecorder(Observer):
         elif isinstance(r, tm.LineStrips2D):
             log(r.path, rr.LineStrips2D(list(r.strips_px), colors=_rgb(r.color_rgb)))
         elif isinstance(r, tm.Text):
-            extra = [rr.AnyValues(**dict(r.fields))] if r.fields else []
+            extra = [_any_values(dict(r.fields))] if r.fields else []
             log(r.path, rr.TextLog(r.text, level=r.level), *extra)
         elif isinstance(r, tm.RobotModel):
             self._log_urdf(r)
