@@ -14,16 +14,24 @@ INTERRUPTS.install()
 
 
 def main() -> int:
-    """Run ``chargehand`` with ``sys.argv`` and return its exit code."""
+    """Run ``chargehand`` with ``sys.argv`` and return its exit code.
+
+    When the command has finished (robot stopped, recording closed, outcome printed), SIGINT and
+    SIGTERM are ignored: the interpreter's finalization restores the default handlers, and a
+    signal arriving then would otherwise kill the process by signal instead of exiting with the
+    code already decided.
+    """
     from executive.cli.interrupts import Interrupted, final_exit_code
 
     try:
         from executive.cli.main import main as run_main  # after the handlers are installed
 
-        return final_exit_code(run_main())
+        code = final_exit_code(run_main())
     except Interrupted as exc:
         print(f"chargehand: {exc}", file=sys.stderr)
-        return 3
+        code = 3
+    INTERRUPTS.finish()
+    return final_exit_code(code)
 
 
 if __name__ == "__main__":

@@ -51,6 +51,15 @@ class Interrupts:
                 signal.signal(sig, self._handle)
         self._installed = True
 
+    def finish(self) -> None:
+        """The command is over: ignore SIGINT/SIGTERM from now to the process's exit (a signal
+        that arrived before this still counts in :func:`final_exit_code`)."""
+        if not self._installed:
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) == self._handle:
+                signal.signal(sig, signal.SIG_IGN)
+
     @property
     def installed(self) -> bool:
         return self._installed

@@ -47,11 +47,12 @@ def test_a_signal_at_a_random_moment_ends_with_exit_3_and_a_whole_recording(tmp_
 
 def test_two_signals_stop_hard_and_still_close_the_recording(tmp_path: Path):
     rrd = tmp_path / "hard.rrd"
-    proc = subprocess.Popen([str(BIN / "chargehand"), "run", "missions/mock_demo.yaml", "--rrd", str(rrd)],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    # on the wall clock, so that the recovery path is still moving when the second signal comes
+    proc = subprocess.Popen([str(BIN / "chargehand"), "run", "missions/mock_demo.yaml", "--rrd", str(rrd),
+                             "--realtime"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert proc.stdout is not None
     for line in proc.stdout:  # wait until the run is under way
-        if "-> touch" in line or "-> approach" in line:
+        if "-> touch" in line:  # touch is preempted into back_off, its recovery path
             break
     proc.send_signal(signal.SIGINT)
     time.sleep(0.3)  # two pending SIGINTs would be delivered as one
@@ -63,15 +64,15 @@ def test_two_signals_stop_hard_and_still_close_the_recording(tmp_path: Path):
 
 @pytest.mark.slow
 def test_an_interrupted_campaign_exits_3_and_reports_the_unfinished_seeds(tmp_path: Path):
-    proc = subprocess.Popen([str(BIN / "chargehand"), "campaign", "missions/mock_demo.yaml", "--seeds", "0:6",
+    proc = subprocess.Popen([str(BIN / "chargehand"), "campaign", "missions/mock_demo.yaml", "--seeds", "0:100",
                              "--jobs", "1", "--json"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
-    time.sleep(6.0)  # start-up, then a seed or two of ~2 s each
+    time.sleep(6.0)  # start-up, then a few seeds of 0.7-2 s each: 100 seeds take minutes
     assert proc.poll() is None, "the campaign ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 3, err
     report = json.loads(out)
-    assert report["interrupted"] and report["asked"] == 6
-    assert report["unfinished_seeds"] and len(report["unfinished_seeds"]) + report["runs"] == 6
+    assert report["interrupted"] and report["asked"] == 100
+    assert report["unfinished_seeds"] and len(report["unfinished_seeds"]) + report["runs"] == 100
     assert "Traceback" not in err
