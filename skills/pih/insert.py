@@ -102,7 +102,12 @@ class DmpInsertParams(SkillParams):
     max_offset_deg: float = param(4.0, unit="deg", gt=0, le=20, doc="largest admittance turn")
     max_force_n: ForceN = param(50.0, doc="'force_limit' when |F| exceeds this")
     max_lateral_force_n: ForceN = param(30.0, doc="'force_limit' when the force across the hole axis exceeds this")
-    goal_tolerance_m: float = param(0.003, unit="m", gt=0, le=0.02, doc="'inserted' within this of the goal depth")
+    goal_tolerance_m: float = param(0.003, unit="m", gt=0, le=0.02,
+                                    doc="the DMP's end counts as reached within this of the goal depth")
+    seat_speed_mps: SpeedMps = param(0.004, doc="after the DMP: push along the hole axis at this speed to seat")
+    seat_force_n: ForceN = param(8.0, doc="'inserted' when the force along the hole axis reaches this (bottomed)")
+    seat_travel_m: float = param(0.004, unit="m", ge=0, le=0.02,
+                                 doc="seat at most this far past the DMP's goal ('inserted' then too)")
     max_time_factor: float = param(3.0, gt=1, le=20, doc="'stalled' after this many times the demonstration's duration")
     learning: LearningParams = param(LearningParams(), doc="the learning store")
     telemetry_every: int = param(5, ge=1, le=100, doc="ticks between trajectory and wrench records")
@@ -119,6 +124,7 @@ class _Phase(Enum):
     TO_START = 2
     SETTLE = 3
     RUN = 4
+    SEAT = 5
 
 
 class DmpInsert(Skill[DmpInsertParams]):
@@ -249,6 +255,11 @@ class DmpInsert(Skill[DmpInsertParams]):
         dt = now - self._last_now if now > self._last_now else DEFAULT_PERIOD_S
         self._last_now = now
         target, ff = self._ctl.tick(dt, state.tcp2base, w)
+        if self._phase is _Phase.SEAT:
+            if abs(float(f_hole[2])) >= p.seat_force_n or self._seat_m >= p.seat_travel_m:
+                ctx.robot.stop()
+                return self._succeed(ctx, ctx.now_s() - self._t0, float(tcp2hole[2, 3]))
+            target = self._seat_target(dt, target)
         try:
             self._servo.command(ctx.robot, target, ff)
         except LimitViolation as exc:
@@ -259,10 +270,13 @@ class DmpInsert(Skill[DmpInsertParams]):
             self._publish_tick(ctx, state, target)
         elapsed = ctx.now_s() - self._t0
         goal_depth = float(self._ctl.dmp.goal_position[2])
-        if self._ctl.finished():
+        if self._ctl.finished() and self._phase is _Phase.RUN:
             if tcp2hole[2, 3] >= goal_depth - p.goal_tolerance_m and self._servo.last_error_m < 0.0007:
-                ctx.robot.stop()
-                return self._succeed(ctx, elapsed, tcp2hole[2, 3])
+                if p.seat_travel_m <= 0:
+                    ctx.robot.stop()
+                    return self._succeed(ctx, elapsed, tcp2hole[2, 3])
+                self._phase, self._seat_m = _Phase.SEAT, 0.0
+                return RUNNING
             if self._ctl.state.s > self._ctl.duration_s + 2.0:
                 ctx.robot.stop()
                 return Done("not_inserted", f"the DMP ended {(goal_depth - tcp2hole[2, 3]) * 1000:.1f} mm short of "
@@ -272,6 +286,15 @@ class DmpInsert(Skill[DmpInsertParams]):
             return Done("stalled", f"{elapsed:.1f} s, more than {p.max_time_factor:g} x the demonstration's "
                                    f"{self._ctl.duration_s:.1f} s (DMP time {self._ctl.state.s:.1f} s)")
         return RUNNING
+
+    def _seat_target(self, dt_s: float, target: np.ndarray) -> np.ndarray:
+        """After the DMP's goal: the target pushed on along the hole axis (+z of the hole frame)
+        at the seat speed, until the axial force says the peg is at the bottom or the seat travel
+        is used up. The demonstration's goal depth carries the grasp error of its own run; this
+        absorbs the difference (a few mm), as a person pressing the peg home would."""
+        p = self.params
+        self._seat_m = min(p.seat_travel_m, self._seat_m + p.seat_speed_mps * dt_s)
+        return self._hole2base @ translation(z_m=self._seat_m) @ invert(self._hole2base) @ target
 
     def _succeed(self, ctx: SkillContext, elapsed: float, depth: float) -> Done:
         p = self.params

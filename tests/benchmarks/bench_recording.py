@@ -1,0 +1,114 @@
+"""What the Rerun recording costs a run, and the control cycle at 125 and 500 Hz (issue 13).
+
+Two measures, each as ratios or percentiles from runs made in this process's session (these
+machines are noisy, so runs with and without the recording are interleaved and medians taken):
+
+1. **Recording overhead**: the EV charging mission in the simulated cell (seed 123), as fast as
+   the machine goes, with ``--rrd`` and with ``--no-rrd``: the ratio of median wall times, and
+   the child's peak resident memory (``ru_maxrss``) with and without. Target: ratio <= 1.10.
+2. **The control cycle on the wall clock**: the same mission paced in real time (``--realtime``)
+   at 125 Hz and 500 Hz, with and without the recording: the runner's own cycle accounting
+   (executive, skills, backend, observers; physics excluded), p50/p99 and deadline misses, read
+   from the summary the command prints. Targets at 500 Hz with the recording: p50 <= 300 us,
+   p99 <= 1 ms, at most 0.1% of deadlines missed.
+
+Run: ``python tests/benchmarks/bench_recording.py [--quick]`` (or ``make bench``). ``--quick``
+(the test suite's mode): one pair of runs for (1) and a 5 s budget at 500 Hz for (2).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+BIN = Path(sys.executable).parent / "chargehand"
+MISSION = "missions/ev_charging.yaml"
+SEED = "123"
+CYCLE = re.compile(r"control cycle: p50 (\d+) us, p99 (\d+) us, max (\d+) us over (\d+) cycles; (\d+) deadline misses")
+
+
+def _run_rss(args: list[str]) -> tuple[float, int, str]:
+    """Like :func:`_run`, with the child's peak RSS from ``wait4`` (KiB)."""
+    start = time.perf_counter()
+    proc = subprocess.Popen([str(BIN), "run", MISSION, "--seed", SEED, "--quiet", *args], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert proc.stdout is not None
+    out = proc.stdout.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise RuntimeError(f"chargehand run {' '.join(args)} exited {proc.returncode}:\n{out[-2000:]}")
+    return wall, usage.ru_maxrss, out
+
+
+def _cycle(out: str) -> tuple[int, int, int, int, int]:
+    match = CYCLE.search(out)
+    if match is None:
+        raise RuntimeError(f"no control-cycle line in the run's summary:\n{out[-2000:]}")
+    p50, p99, worst, cycles, misses = (int(g) for g in match.groups())
+    return p50, p99, worst, cycles, misses
+
+
+def overhead(pairs: int, tmp: Path) -> list[tuple[str, str, str]]:
+    """Interleaved runs with and without the recording; ratio of medians and memory delta."""
+    with_s, without_s, with_kib, without_kib, sizes = [], [], [], [], []
+    for i in range(pairs):
+        rrd = tmp / f"run-{i}.rrd"
+        wall, rss, _ = _run_rss(["--no-rrd"])
+        without_s.append(wall)
+        without_kib.append(rss)
+        wall, rss, _ = _run_rss(["--rrd", str(rrd)])
+        with_s.append(wall)
+        with_kib.append(rss)
+        sizes.append(rrd.stat().st_size)
+        rrd.unlink()
+    ratio = statistics.median(with_s) / statistics.median(without_s)
+    mem_mib = (statistics.median(with_kib) - statistics.median(without_kib)) / 1024
+    print(f"wall with recording {statistics.median(with_s):.2f} s, without {statistics.median(without_s):.2f} s "
+          f"(medians of {pairs}); peak RSS {statistics.median(with_kib) / 1024:.0f} MiB vs "
+          f"{statistics.median(without_kib) / 1024:.0f} MiB; recording {statistics.median(sizes) / 2**20:.1f} MiB")
+    return [("recording overhead (wall, with/without)", f"{ratio:.3f}x", "<= 1.10x"),
+            ("recording memory delta (peak RSS)", f"{mem_mib:+.0f} MiB", "bounded (docs/reliability.md)")]
+
+
+def cycles(budget_s: float, tmp: Path) -> list[tuple[str, str, str]]:
+    """Real-time runs at 125 and 500 Hz with and without the recording: cycle p50/p99, misses."""
+    rows = []
+    for rate in (125, 500):
+        for recorded in (False, True):
+            args = ["--realtime", "--rate-hz", str(rate), "--time-budget-s", str(budget_s)]
+            args += ["--rrd", str(tmp / "cycle.rrd")] if recorded else ["--no-rrd"]
+            proc = subprocess.run([str(BIN), "run", MISSION, "--seed", SEED, "--quiet", *args], cwd=REPO,
+                                  capture_output=True, text=True, timeout=3600)
+            if proc.returncode not in (0, 3):  # 3: the time budget ended it through its recovery path
+                raise RuntimeError(f"exit {proc.returncode}:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
+            p50, p99, worst, n, misses = _cycle(proc.stdout)
+            label = f"{rate} Hz {'with' if recorded else 'without'} recording"
+            print(f"{label}: p50 {p50} us, p99 {p99} us, max {worst} us, {misses} of {n} deadlines missed")
+            target_p50, target_p99 = ("<= 300 us", "<= 1000 us") if rate == 500 and recorded else ("", "")
+            rows += [(f"cycle p50, {label}", f"{p50} us", target_p50),
+                     (f"cycle p99, {label}", f"{p99} us", target_p99),
+                     (f"deadline misses, {label}", f"{misses} of {n} ({100 * misses / max(n, 1):.2f}%)",
+                      "<= 0.1%" if rate == 500 and recorded else "")]
+    return rows
+
+
+def main(quick: bool = False) -> list[tuple[str, str, str]]:
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = overhead(1 if quick else 5, Path(tmp))
+        rows += cycles(5.0 if quick else 60.0, Path(tmp))
+    for name, value, target in rows:
+        print(f"  {name:48s} {value:24s} {target}")
+    return rows
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
