@@ -66,7 +66,7 @@ def test_the_recording_shows_cloud_poses_trajectories_wrench_phase_and_cycle(rou
     assert len(reference) == len(measured) == len(phase) > 200
     x = [r["Scalars:scalars"][0] for r in phase]
     assert x[0] > 0.9 and x[-1] < 0.05 and all(b <= a + 1e-9 for a, b in itertools.pairwise(x))  # the phase only decays
-    assert read_rows(rrd, "/plots/insert/learning_cycle")[0]["Scalars:scalars"] == [1.0]
+    assert read_rows(rrd, "/plots/insert/learning_cycle")[0]["Scalars:scalars"] == 1.0  # one value: unwrapped
     error = read_rows(rrd, "/plots/perception/faceplate_error")[-1]["Scalars:scalars"]
     assert error[0] < 2.0 and error[1] < 1.0
 
