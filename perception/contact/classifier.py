@@ -21,14 +21,12 @@ from sklearn.svm import SVC
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from perception.contact.features import NORMALISED_COMPONENTS, fit_normalizers, wrench_features
+from perception.contact.features import ADVANCE, NORMALISED_COMPONENTS, fit_normalizers, wrench_features
 
 FloatArray = NDArray[np.float64]
 #: one wrench [Fx, Fy, Fz, Mx, My, Mz] (N, N m): a float64 array of shape (6,) or 6 numbers
 Wrench = Sequence[float] | NDArray[np.float64]
 
-ADVANCE = 1  #: label: the plug may advance
-JAMMED = 0  #: label: jammed or misaligned, correct before advancing
 
 
 class ContactClassifier(ClassifierMixin, BaseEstimator):

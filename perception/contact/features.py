@@ -16,6 +16,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from perception.errors import InvalidInput
 
+ADVANCE = 1  #: label: the plug may advance
+JAMMED = 0  #: label: jammed or misaligned, correct before advancing
+
 FloatArray = NDArray[np.float64]
 
 WRENCH_COLUMNS = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")

@@ -9,7 +9,7 @@ from __future__ import annotations
 from enum import Enum
 from functools import lru_cache
 from importlib import resources
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
 from pydantic import AfterValidator, BaseModel
@@ -18,12 +18,15 @@ from executive import telemetry as tm
 from executive.params import AccelMps2, ForceN, MissionFile, SpeedMps, param
 from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus
-from perception.contact import ADVANCE, ContactClassifier, load_contact_model, wrench_features
+from perception.contact import ADVANCE, wrench_features
 from perception.errors import PerceptionError
 from skills.common import force_norm, motion_done, stop_if_moving
 from skills.ev.common import in_port, tcp_in_port
 from skills.ev.cover import _nominal_port
 from skills.motion import MotionSkill
+
+if TYPE_CHECKING:
+    from perception.contact.classifier import ContactClassifier
 
 DEFAULT_MODEL = "contact_svm.skops"
 
@@ -36,6 +39,8 @@ def default_model_path() -> str:
 @lru_cache(maxsize=4)
 def contact_model(path: str) -> ContactClassifier:
     """The contact model in ``path`` (loaded once; skops, trusted types only). ValueError if not."""
+    from perception.contact.model_io import load_contact_model  # scikit-learn and skops: on first use
+
     try:
         return load_contact_model(path)
     except PerceptionError as exc:

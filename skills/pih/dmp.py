@@ -29,7 +29,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import savgol_filter
 from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
@@ -130,6 +129,8 @@ class CartesianDmp:
         # smooth positions, and rotations as rotation vectors relative to the start (small angles)
         r0 = rots[0]
         rel = (rots * r0.inv()).as_rotvec()
+        from scipy.signal import savgol_filter  # 0.5 s of imports: on first use
+
         p_s = savgol_filter(p, window, 3, axis=0)
         rel_s = savgol_filter(rel, window, 3, axis=0)
         rots_s = Rotation.from_rotvec(rel_s) * r0

@@ -192,6 +192,7 @@ class DmpInsert(Skill[DmpInsertParams]):
         self._start = self._ctl.start_tcp2base()
         self._phase = _Phase.APPROACH
         self._t_run = 0.0
+        self._seat_m = 0.0  # how far past the DMP goal the seat phase has pushed (m)
         self._peak_n = 0.0
         self._peak_lateral_n = 0.0
         self._ticks = 0
