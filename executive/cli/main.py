@@ -45,9 +45,10 @@ def builtin_commands() -> list[Any]:
     from executive.cli.commands import GraphCommand, SchemaCommand, SkillsCommand, ValidateCommand
     from executive.cli.inspect_cmd import InspectCommand
     from executive.cli.run_cmd import RunCommand
+    from executive.cli.skill_cmds import CheckSkillCommand, NewSkillCommand
 
     return [RunCommand(), ValidateCommand(), InspectCommand(), CampaignCommand(), SkillsCommand(), GraphCommand(),
-            SchemaCommand()]
+            SchemaCommand(), CheckSkillCommand(), NewSkillCommand()]
 
 
 def build_parser() -> argparse.ArgumentParser:
