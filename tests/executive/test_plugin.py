@@ -34,6 +34,20 @@ def test_plugin_skill_is_listed_validated_and_run(plugin_site: Path):
     assert run.returncode == 1 and "failing state: search (not_found: no hole within 3.0 mm)" in run.stdout
 
 
+@pytest.mark.sim
+def test_plugin_skill_runs_in_the_simulated_cell_with_a_recording(plugin_site: Path, tmp_path: Path):
+    env = {"PYTHONPATH": str(plugin_site)}
+    checked = chargehand("check-skill", "spiral_search", env=env)
+    assert checked.returncode == 0 and "spiral_search: passes the skill contract" in checked.stdout
+    rrd = tmp_path / "spiral_sim.rrd"
+    run = chargehand("run", str(PLUGIN / "spiral_sim.yaml"), "--seed", "3", "--rrd", str(rrd), env=env)
+    # the cover is shut: the search presses on it, finds no hole and the mission backs off
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "[contact]" in run.stdout and "[not_found] - no hole within 3.0 mm -> back_off" in run.stdout
+    summary = chargehand("inspect", str(rrd), env=env)
+    assert summary.returncode == 0 and "search" in summary.stdout
+
+
 def test_without_the_plugin_the_mission_names_the_missing_skill():
     proc = chargehand("validate", str(PLUGIN / "spiral_demo.yaml"))
     assert proc.returncode == 2 and "unknown skill 'spiral_search'" in proc.stderr

@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from pydantic import BaseModel
 
+from executive import telemetry as tm
 from executive.params import ForceN, SpeedMps, param
 from executive.skill import RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 
@@ -34,8 +36,9 @@ class SpiralSearch(Skill[SpiralParams]):
     failures = ("not_found",)
 
     @classmethod
-    def guarded_motions(cls, params: SpiralParams) -> list[GuardedMotion]:  # type: ignore[override]
+    def guarded_motions(cls, params: BaseModel) -> list[GuardedMotion]:
         # the axial approach (admittance x force error) is watched in tick
+        assert isinstance(params, SpiralParams)
         return [GuardedMotion(params.admittance_mpsn * params.push_force_n, params.push_force_n, "tick",
                               "admittance_mpsn")]
 
@@ -70,6 +73,8 @@ class SpiralSearch(Skill[SpiralParams]):
         twist = np.zeros(6)
         twist[:3] = rot @ v_tcp
         ctx.robot.move_velocity(twist, accel_mps2=0.5)
+        ctx.publish(tm.Scalars("plots/spiral/search", [r * 1000, -float(state.wrench_tcp[2])],
+                               ("radius mm", "push N")))
         return RUNNING
 
     def stop(self, ctx: SkillContext) -> None:
