@@ -19,10 +19,12 @@ overridden by the type's own bound).
 
 from __future__ import annotations
 
+import enum
 import math
+import types
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, get_args
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo
 from pydantic.fields import FieldInfo
@@ -130,21 +132,84 @@ class ParamInfo:
     doc: str
 
 
-def _type_name(annotation: Any) -> str:
+def type_name(annotation: Any) -> str:
+    """A parameter type as a mission author reads it: ``float``, ``float | null``,
+    ``tuple[float, float, float]``, ``one of 'tcp', 'base'``, a model's class name; the
+    metadata of ``Annotated`` (units, bounds, validators) left out (shown separately)."""
+    origin, args = get_origin(annotation), get_args(annotation)
+    if annotation is type(None) or annotation is None:
+        return "null"
+    if origin is Annotated:
+        return type_name(args[0])
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if origin is Union or isinstance(annotation, types.UnionType):
+        return " | ".join(type_name(a) for a in args)
+    if origin is not None:
+        name = getattr(origin, "__name__", "") or str(origin).replace("typing.", "")
+        inner = ", ".join("..." if a is Ellipsis else type_name(a) for a in args)
+        return f"{name}[{inner}]" if args else name
     if isinstance(annotation, type):
         return annotation.__name__
-    return str(annotation).replace("typing.", "")
+    return getattr(annotation, "__name__", None) or type(annotation).__name__
 
 
-def _constraints(info: FieldInfo) -> str:
+def _bounds(metadata: Any) -> list[str]:
     parts = []
     symbols = {"gt": ">", "ge": ">=", "lt": "<", "le": "<=", "min_length": "len >=", "max_length": "len <="}
-    for meta in info.metadata:
+    for meta in metadata:
+        if isinstance(meta, FieldInfo):  # a shared type's Field(gt=...): its bounds are its metadata
+            parts += _bounds(meta.metadata)
+            continue
         for attr, sym in symbols.items():
             value = getattr(meta, attr, None)
             if value is not None:
                 parts.append(f"{sym} {value}")
-    return ", ".join(parts)
+    return parts
+
+
+def _nested_bounds(annotation: Any) -> list[str]:
+    """Bounds of the one shared type inside ``annotation`` (``ForceN | None``), else none."""
+    if get_origin(annotation) is Annotated:
+        return _bounds(annotation.__metadata__)
+    if get_origin(annotation) is Union or isinstance(annotation, types.UnionType):
+        found = [b for a in get_args(annotation) if (b := _nested_bounds(a))]
+        return found[0] if len(found) == 1 else []
+    return []
+
+
+def _constraints(info: FieldInfo) -> str:
+    return ", ".join(_bounds(info.metadata) or _nested_bounds(info.annotation))
+
+
+def _plain(value: Any) -> Any:
+    """A default as mission YAML would write it (models and tuples as mappings and lists)."""
+    if isinstance(value, BaseModel):
+        return value.model_dump(mode="json")
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def default_text(value: Any) -> str:
+    """A parameter's default as a mission author writes it: ``0.05``, ``'tcp'``, ``null``,
+    ``[0.0, 0.0, 0.01]``, ``{file: null, gain: 0.6}``; never a repr with a memory address."""
+    value = _plain(value)
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(default_text(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {default_text(v)}" for k, v in value.items()) + "}"
+    return type(value).__name__
 
 
 def _unit_in(annotation: Any) -> str:
@@ -174,7 +239,7 @@ def describe_params(model: type[BaseModel]) -> list[ParamInfo]:
     out = []
     for name, info in model.model_fields.items():
         required = info.is_required()
-        default = "" if required else repr(info.get_default(call_default_factory=True))
-        out.append(ParamInfo(name, _type_name(info.annotation), unit_of(info), default,
+        default = "" if required else default_text(info.get_default(call_default_factory=True))
+        out.append(ParamInfo(name, type_name(info.annotation), unit_of(info), default,
                              required, _constraints(info), info.description or ""))
     return out
