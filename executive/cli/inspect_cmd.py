@@ -12,8 +12,9 @@ class InspectCommand:
     description = ("Read a recording back and print the visited states in order with their\n"
                    "durations and outcomes, peak forces and corrections per state, the final\n"
                    "outcome, and simulated vs wall time.\n\nexamples:\n"
-                   "  chargehand inspect runs/ev_charging-20261214-101500.rrd\n"
-                   "  chargehand inspect run.rrd --json | jq .phases")
+                   "  chargehand run missions/mock_demo.yaml --rrd runs/mock_demo.rrd   # makes a recording\n"
+                   "  chargehand inspect runs/mock_demo.rrd\n"
+                   "  chargehand inspect runs/mock_demo.rrd --json | jq .phases")
 
     def configure(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("recording", metavar="RUN.rrd")

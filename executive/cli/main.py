@@ -59,7 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="examples:\n"
                "  chargehand run missions/ev_charging.yaml --seed 3\n"
                "  chargehand validate missions/*.yaml\n"
-               "  chargehand inspect runs/ev_charging-20261214-101500.rrd\n"
+               "  chargehand run missions/mock_demo.yaml --rrd runs/mock_demo.rrd\n"
+               "  chargehand inspect runs/mock_demo.rrd\n"
                "  chargehand skills\n"
                "exit codes: 0 succeeded, 1 failed, 2 invalid input, 3 preempted, 4 hardware fault")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -59,7 +59,9 @@ class RunCommand:
         "  chargehand run missions/ev_charging.yaml --seed 7 --rrd out.rrd\n"
         "  chargehand run missions/ev_charging.yaml --set limits.max_force_n=120\n"
         "  chargehand run missions/ev_charging.yaml --backend ur --host 192.168.1.10\n"
-        "  chargehand run missions/smoke.yaml --backend mock --no-rrd\n\n"
+        "  chargehand run missions/mock_demo.yaml --backend mock --no-rrd\n"
+        "  chargehand run missions/mock_demo.yaml --rrd runs/mock_demo.rrd\n"
+        "  chargehand inspect runs/mock_demo.rrd                   # summarise that recording\n\n"
         "exit codes: 0 succeeded, 1 failed, 2 invalid input, 3 preempted, 4 hardware fault")
 
     def configure(self, parser: argparse.ArgumentParser) -> None:
