@@ -176,9 +176,14 @@ def test_command_lines_parse_and_name_existing_files(line: str):
             assert (REPO / arg).exists(), f"{line}: no file {arg}"
 
 
-def test_the_pip_lines_name_the_example():
-    pip = [line.split() for line in GUIDE.splitlines() if line.startswith("    pip install")]
-    assert pip and all((REPO / parts[-1]).is_dir() for parts in pip)
+def test_the_pip_lines_name_the_example_or_a_generated_skeleton():
+    generated = set()
+    for line in re.findall(r"chargehand new-skill (\w+) --dir (\S+)", GUIDE):
+        generated.add(f"{line[1]}/chargehand-{line[0]}")
+    pip = [line.split("  #")[0].split() for line in GUIDE.splitlines() if line.startswith("    pip install")]
+    assert len(pip) >= 2
+    for parts in pip:
+        assert (REPO / parts[-1]).is_dir() or parts[-1] in generated, parts
 
 
 def test_the_entry_point_block_is_the_examples():
