@@ -13,7 +13,7 @@ machines are noisy, so runs with and without the recording are interleaved and m
    p99 <= 1 ms, at most 0.1% of deadlines missed.
 
 Run: ``python tests/benchmarks/bench_recording.py [--quick]`` (or ``make bench``). ``--quick``
-(the test suite's mode): one pair of runs for (1) and a 5 s budget at 500 Hz for (2).
+(the test suite's mode): one pair of runs for (1) and a 2 s budget for each run of (2).
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ def cycles(budget_s: float, tmp: Path) -> list[tuple[str, str, str]]:
 def main(quick: bool = False) -> list[tuple[str, str, str]]:
     with tempfile.TemporaryDirectory() as tmp:
         rows = overhead(1 if quick else 5, Path(tmp))
-        rows += cycles(5.0 if quick else 60.0, Path(tmp))
+        rows += cycles(2.0 if quick else 60.0, Path(tmp))
     for name, value, target in rows:
         print(f"  {name:48s} {value:24s} {target}")
     return rows

@@ -36,9 +36,13 @@ def _main_takes_quick(path: Path) -> bool:
     return False
 
 
+#: benchmarks whose quick mode another test runs, with stronger checks on their rows
+COVERED_ELSEWHERE = {"bench_pih_locate": "tests/pih/test_benchmarks.py", "bench_pih_learning": "tests/pih/test_benchmarks.py"}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("path", [pytest.param(p, id=p.stem, marks=[pytest.mark.sim] if _uses_the_cell(p) else [])
-                                  for p in BENCHMARKS])
+                                  for p in BENCHMARKS if p.stem not in COVERED_ELSEWHERE])
 def test_benchmark_runs_in_quick_mode(path: Path) -> None:
     assert _main_takes_quick(path), f"{path.name}: give main() a `quick: bool = False` parameter"
     result = subprocess.run([sys.executable, "-c", RUNNER.format(here=str(HERE), name=path.stem)], cwd=REPO,

@@ -15,7 +15,7 @@ from hardware.ur import rtde_types as rt
 from hardware.ur.rtde_client import RtdeClient
 from tests.ur.conftest import EmulatorProcess, start_emulator
 
-pytestmark = pytest.mark.sim
+pytestmark = [pytest.mark.sim, pytest.mark.realtime]
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ from hardware.interface import MotionStatus, SafetyLimits, StopCause
 from hardware.ur.robot import UrRobot
 from tests.ur.conftest import TEST_HZ, driver_config, start_emulator, wait_motion
 
-pytestmark = pytest.mark.sim
+pytestmark = [pytest.mark.sim, pytest.mark.realtime]
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from hardware.ur.robot import UrRobot
 from hardware.ur.rtde_client import RtdeClient
 from tests.ur.conftest import TEST_HZ, EmulatorProcess, driver_config, start_emulator, wait_motion, wait_until
 
-pytestmark = pytest.mark.sim
+pytestmark = [pytest.mark.sim, pytest.mark.realtime]
 
 
 @pytest.fixture(scope="module")

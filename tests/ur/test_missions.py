@@ -14,7 +14,7 @@ import pytest
 
 from tests.ur.conftest import CHARGEHAND, REPO, TEST_HZ, EmulatorProcess, start_emulator
 
-pytestmark = [pytest.mark.sim, pytest.mark.slow]
+pytestmark = [pytest.mark.sim, pytest.mark.slow, pytest.mark.realtime]
 
 
 def ur_args(emu: EmulatorProcess, camera: bool = True) -> list[str]:
