@@ -91,7 +91,8 @@ class MoveToPose(MotionSkill):
         return {"pose_key": "target"}, {"target": target}
 
     @classmethod
-    def blackboard_reads(cls, params: MoveToPoseParams) -> frozenset[str]:  # type: ignore[override]
+    def blackboard_reads(cls, params: BaseModel) -> frozenset[str]:
+        assert isinstance(params, MoveToPoseParams)  # the registry passes this skill's own Params
         return frozenset([params.pose_key]) if params.pose_key else frozenset()
 
     @classmethod

@@ -24,14 +24,16 @@ def test_mypy_is_clean():
     assert proc.returncode == 0, proc.stdout[-5000:] + proc.stderr[-2000:]
 
 
-def test_the_core_has_no_type_ignore_and_no_oversized_class():
+def test_no_package_silences_the_type_checker_and_the_core_has_no_oversized_class():
     import ast
 
     ignores, big = [], []
+    for package in PACKAGES:
+        for path in sorted((REPO / package).rglob("*.py")):
+            ignores += [f"{path.relative_to(REPO)}:{i}" for i, line in enumerate(path.read_text().splitlines(), 1)
+                        if "type: ignore" in line]
     for path in sorted((REPO / "executive").rglob("*.py")):
         text = path.read_text()
-        ignores += [f"{path.relative_to(REPO)}:{i}" for i, line in enumerate(text.splitlines(), 1)
-                    if "type: ignore" in line]
         for node in ast.walk(ast.parse(text)):
             if isinstance(node, ast.ClassDef) and node.end_lineno and node.end_lineno - node.lineno > 260:
                 big.append(f"{path.relative_to(REPO)}:{node.lineno} {node.name} ({node.end_lineno - node.lineno} lines)")

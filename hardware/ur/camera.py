@@ -61,7 +61,10 @@ class CameraSource:
                 raise HardwareFault(f"camera: no frame from {self.source!r} within {self.timeout_s:g} s")
         if self._error:
             raise HardwareFault(self._error)
-        h, w = self._frame.shape[:2]  # type: ignore[union-attr]
+        frame = self._frame
+        if frame is None:
+            raise HardwareFault(f"camera: no frame from {self.source!r}")
+        h, w = frame.shape[:2]
         if (w, h) != (self.intrinsics.width_px, self.intrinsics.height_px):
             raise HardwareFault(f"camera: frames are {w}x{h} px, the intrinsics are for "
                                 f"{self.intrinsics.width_px}x{self.intrinsics.height_px} px")

@@ -139,7 +139,8 @@ class DmpInsert(Skill[DmpInsertParams]):
     failures = ("force_limit", "stalled", "not_inserted")
 
     @classmethod
-    def blackboard_reads(cls, params: DmpInsertParams) -> frozenset[str]:  # type: ignore[override]
+    def blackboard_reads(cls, params: BaseModel) -> frozenset[str]:
+        assert isinstance(params, DmpInsertParams)  # the registry passes this skill's own Params
         return frozenset([params.hole_key])
 
     @classmethod
