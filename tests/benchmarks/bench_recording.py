@@ -88,7 +88,7 @@ def cycles(budget_s: float, tmp: Path) -> list[tuple[str, str, str]]:
             args += ["--rrd", str(tmp / "cycle.rrd")] if recorded else ["--no-rrd"]
             proc = subprocess.run([str(BIN), "run", MISSION, "--seed", SEED, "--quiet", *args], cwd=REPO,
                                   capture_output=True, text=True, timeout=3600)
-            if proc.returncode not in (0, 3):  # 3: the time budget ended it through its recovery path
+            if proc.returncode not in (0, 1, 3) or "control cycle" not in proc.stdout:  # 1: the time budget ran out
                 raise RuntimeError(f"exit {proc.returncode}:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
             p50, p99, worst, n, misses = _cycle(proc.stdout)
             label = f"{rate} Hz {'with' if recorded else 'without'} recording"

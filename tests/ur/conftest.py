@@ -126,13 +126,23 @@ def emulator() -> Iterator[EmulatorProcess]:
         emu.stop()
 
 
-def driver_config(emu: EmulatorProcess, **overrides: Any) -> Any:
+#: watchdogs for tests that are not about the watchdogs: on a shared 2-core CI machine, the
+#: emulator's physics, the link process and the driver compete with everything else, and a
+#: 20 ms receive timeout (3 missed periods) trips on scheduling alone. The watchdog tests
+#: (test_faults.py) keep the driver's defaults.
+SHARED_MACHINE = {"receive_timeout_ms": 150, "max_missed_periods": 15}
+
+
+def driver_config(emu: EmulatorProcess, strict: bool = False, **overrides: Any) -> Any:
+    """The driver's settings for ``emu``; ``strict``: the default watchdogs, else :data:`SHARED_MACHINE`."""
     from hardware.ur.config import UrConfig
 
     p = emu.ports
     kwargs: dict[str, Any] = {"host": emu.host, "rtde_port": p["rtde"], "dashboard_port": p["dashboard"],
                               "primary_port": p["primary"], "secondary_port": p["secondary"],
                               "reverse_port": 0, "rt_priority": 10}
+    if not strict:
+        kwargs.update(SHARED_MACHINE)
     kwargs.update(overrides)
     return UrConfig(**kwargs)
 

@@ -28,7 +28,7 @@ def emu():
 @pytest.fixture
 def robot(emu: EmulatorProcess):
     wait_until(lambda: not emu.status()["running"], 5, "the previous control script to end")
-    r = UrRobot(driver_config(emu), SafetyLimits())
+    r = UrRobot(driver_config(emu, strict=True), SafetyLimits())
     r.connect()
     yield r
     r.close()

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.ur.conftest import CHARGEHAND, REPO, TEST_HZ, EmulatorProcess, start_emulator
+from tests.ur.conftest import CHARGEHAND, REPO, SHARED_MACHINE, TEST_HZ, EmulatorProcess, start_emulator
 
 pytestmark = [pytest.mark.sim, pytest.mark.slow, pytest.mark.realtime]
 
@@ -21,6 +21,7 @@ def ur_args(emu: EmulatorProcess, camera: bool = True) -> list[str]:
     p = emu.ports
     sets = [f"robot.settings.ur.{k}_port={p[k]}" for k in ("rtde", "dashboard", "primary", "secondary")]
     sets.append("robot.settings.ur.reverse_port=0")
+    sets += [f"robot.settings.ur.{k}={v}" for k, v in SHARED_MACHINE.items()]  # not what these tests test
     sets.append(f"robot.settings.ur.camera.emulator_port={p['camera']}" if camera
                 else "robot.settings.ur.camera.enabled=false")
     return ["--backend", "ur", "--host", emu.host] + [a for s in sets for a in ("--set", s)]
