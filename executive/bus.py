@@ -31,6 +31,12 @@ records per tick: about 4 s of backlog)."""
 _DATA = frozenset({"on_tick", "on_record"})
 
 
+POLL_S = 0.02
+"""How often a worker drains its queue when nothing wakes it (s): the control thread never
+signals a worker for per-tick data, so handing over a record costs one ``deque.append``, and
+the worker takes the records of ~10 ticks (at 500 Hz) in one go instead of waking per record."""
+
+
 class _Worker:
     """One observer behind a bounded queue, served by its own daemon thread."""
 
@@ -38,45 +44,53 @@ class _Worker:
         self.observer = observer
         self.name = type(observer).__name__
         self._items: deque[tuple[str, tuple[Any, ...]]] = deque()
-        self._data = 0
         self._limit = queue_rows
         self._cv = threading.Condition()
         self._closing = False
         self.dropped = 0
+        self.cpu_s = 0.0
+        """CPU time the observer's hooks took on this worker's thread so far (s)."""
         self.failed: str | None = None
         self._thread = threading.Thread(target=self._serve, name=f"observer-{self.name}", daemon=True)
         self._thread.start()
 
     def put(self, hook: str, args: tuple[Any, ...]) -> None:
-        """Queue one call. Never blocks (a full queue drops per-tick data)."""
+        """Queue one call. Never blocks and takes no lock for per-tick data (``deque.append``
+        is atomic); a full queue drops per-tick data, events (run start and end, transitions,
+        log lines) are always kept and wake the worker."""
         if self.failed is not None:
             return
-        data = hook in _DATA
-        with self._cv:
-            if data:
-                if self._data >= self._limit:
-                    self.dropped += 1
-                    return
-                self._data += 1
+        if hook in _DATA:
+            if len(self._items) >= self._limit:
+                self.dropped += 1
+                return
             self._items.append((hook, args))
+            return
+        self._items.append((hook, args))
+        with self._cv:
             self._cv.notify()
 
     def _serve(self) -> None:
+        items = self._items
         while True:
             with self._cv:
-                while not self._items and not self._closing:
-                    self._cv.wait(0.5)
-                if not self._items:
-                    return
-                hook, args = self._items.popleft()
-                if hook in _DATA:
-                    self._data -= 1
-            if self.failed is None:
+                if not items and not self._closing:
+                    self._cv.wait(POLL_S)
+                if not items:
+                    if self._closing:
+                        return
+                    continue
+            start = time.thread_time()
+            while items:  # drain: the control thread may append meanwhile
+                hook, args = items.popleft()
+                if self.failed is not None:
+                    continue
                 try:
                     getattr(self.observer, hook)(*args)
                 except Exception as exc:  # an observer must not take the robot down
                     self.failed = f"{type(exc).__name__} in {hook}: {exc}"
                     log.error("observer %s failed and was removed: %s", self.name, self.failed)
+            self.cpu_s += time.thread_time() - start
 
     def close(self, deadline: float) -> bool:
         """Let the worker finish its queue; wait until ``deadline`` (monotonic s). True when it
@@ -105,6 +119,10 @@ class ObserverBus:
     def dropped(self) -> int:
         """Per-tick items dropped so far because an observer could not keep up."""
         return sum(w.dropped for w in self._workers)
+
+    def cpu_s(self) -> dict[str, float]:
+        """CPU time each threaded observer's hooks have taken so far, by class name (s)."""
+        return {w.name: round(w.cpu_s, 3) for w in self._workers}
 
     def _emit(self, hook: str, *args: Any) -> None:
         for obs in list(self._inline):

@@ -286,6 +286,8 @@ class Runner:
         summary = closing.summary()
         summary.update(self.meter.summary())
         summary["observer_drops"] = self.bus.dropped
+        for name, cpu_s in self.bus.cpu_s().items():
+            summary[f"observer_cpu_s.{name}"] = cpu_s
         self.result = self.ending.result(outcome, reason, fault, safety, self.skills.refusals,
                                          self.clock.ticks, now, time.time() - self.wall_t0,
                                          self.visits.done, summary)

@@ -32,6 +32,10 @@ from executive.observers.base import Observer, RunInfo, RunResult, TransitionInf
 
 APP_ID = "chargehand"
 BATCH_ROWS = 256
+VIEW_HZ = 30.0
+"""Most poses and joint angles per second (of sim time) per entity for the 3D view: nobody
+reads a 500 Hz arm; the last one before the end is always written. Series (``Scalars``: the
+wrench, the gate, the cycle) keep every sample."""
 
 
 def default_blueprint() -> rrb.Blueprint:
@@ -100,6 +104,8 @@ class RerunRecorder(Observer):
         self._urdf: dict[str, Any] = {}
         self._regions: tuple[str, ...] = ()
         self._closed = False
+        self._view_last: dict[str, float] = {}
+        self._view_pending: dict[str, tuple[tm.Record, int, float]] = {}
 
     # -- time --------------------------------------------------------------------------------
     def _at(self, tick: int, time_s: float) -> None:
@@ -120,8 +126,8 @@ class RerunRecorder(Observer):
     def _flush_path(self, path: str) -> None:
         ticks, times, values, make = self._columns.pop(path)
         if ticks:
-            self.rec.send_columns(path, indexes=[rr.TimeColumn("tick", sequence=ticks),
-                                                 rr.TimeColumn("sim_time", duration=times)],
+            self.rec.send_columns(path, indexes=[rr.TimeColumn("tick", sequence=np.asarray(ticks, dtype=np.int64)),
+                                                 rr.TimeColumn("sim_time", duration=np.asarray(times))],
                                   columns=make(values))
 
     def _flush_columns(self) -> None:
@@ -163,8 +169,22 @@ class RerunRecorder(Observer):
         self.rec.log("executive/log", rr.TextLog(f"{state}: {text}" if state else text, level=level.upper()))
 
     def on_record(self, record: tm.Record, tick: int, time_s: float) -> None:
+        if isinstance(record, (tm.Transform, tm.JointAngles)) and tick > 0:
+            last = self._view_last.get(record.path)
+            if last is not None and time_s - last < 1.0 / VIEW_HZ:
+                self._view_pending[record.path] = (record, tick, time_s)
+                return
+            self._view_last[record.path] = time_s
+            self._view_pending.pop(record.path, None)
         self._at(tick, time_s)
         self._log_record(record)
+
+    def _flush_view(self) -> None:
+        """Write the latest pose of each entity the rate limit held back (at its own time)."""
+        pending, self._view_pending = self._view_pending, {}
+        for record, tick, time_s in pending.values():
+            self._at(tick, time_s)
+            self._log_record(record)
 
     def on_run_end(self, result: RunResult) -> None:
         try:
@@ -187,6 +207,7 @@ class RerunRecorder(Observer):
         if self._closed:
             return
         self._closed = True
+        self._flush_view()
         self._flush_columns()
         self.rec.flush()
         self.rec.disconnect()
