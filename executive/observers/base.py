@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from executive.telemetry import Record
+from executive.tree import SkillNode, StateNode
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,8 @@ class RunInfo:
         backend_settings: the backend's validated settings, as plain data.
         paced: True when ticks are paced by the wall clock (a real robot, or ``--realtime``).
         time_budget_s: the run time after which the run is ended through its recovery path.
+        failure_outcomes: per skill state path, the outcomes that mean its goal was not reached
+            (the skill's ``failures``; ``failed`` always is one), from :func:`failure_outcomes`.
     """
 
     mission: str
@@ -45,6 +48,13 @@ class RunInfo:
     backend_settings: dict[str, Any] = field(default_factory=dict)
     paced: bool = False
     time_budget_s: float = 0.0
+    failure_outcomes: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+
+def failure_outcomes(root: StateNode) -> dict[str, tuple[str, ...]]:
+    """``RunInfo.failure_outcomes`` of a checked state tree: each skill state's ``failures``."""
+    return {n.path_str: tuple(n.skill_cls.failures) for n in root.walk()
+            if isinstance(n, SkillNode) and n.skill_cls is not None and n.skill_cls.failures}
 
 
 @dataclass(frozen=True)

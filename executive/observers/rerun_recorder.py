@@ -5,9 +5,14 @@ Entity layout (the default blueprint arranges these):
 - ``executive/state``: ``StateChange`` per transition (the first active leaf state's path), with
   a static ``StateConfiguration`` listing every state; ``executive/regions/<region>`` one lane
   per parallel region;
-- ``executive/transitions``: ``TextLog`` per transition plus ``AnyValues`` source, target,
-  event, outcome, reason; ``executive/log``: skill and runner messages, blackboard writes;
-  ``executive/result``: the final outcome and figures;
+- ``executive/run`` (static): what made the run: mission, file and its SHA-256, chargehand
+  version, backend and its settings, seed, rate, every ``--set`` override;
+- ``executive/transitions``: ``TextLog`` per transition (WARN for a failure outcome, ERROR for
+  a fault) plus ``AnyValues`` source, target, event, outcome, reason; ``executive/log``: skill
+  and runner messages, blackboard writes; ``executive/result``: the final outcome and figures
+  (ERROR when the run failed); ``executive/failure``: one ERROR line with ``AnyValues``
+  failed_state, outcome, reason at the moment the run failed (``plots/executive/failure``: one
+  point there, value 1, so time-series views mark it too);
 - ``world/...``: 3D (robot model, poses, scene) in the robot base frame, metres;
 - ``camera/...``: wrist camera images and 2D overlays; ``plots/...``: time series.
 
@@ -19,7 +24,9 @@ end of the run whatever happened.
 
 from __future__ import annotations
 
+import json
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -32,17 +39,26 @@ from executive.observers.base import Observer, RunInfo, RunResult, TransitionInf
 
 APP_ID = "chargehand"
 BATCH_ROWS = 256
+FAILURE_ENTITY = "executive/failure"
+FAILURE_PLOT = "plots/executive/failure"
+#: Outcomes that are failures whatever the skill declares (``timeout``: a state's timeout_s ran
+#: out; ``time_budget``: the run's budget did).
+ALWAYS_FAILURES = frozenset({"failed", "fault", "timeout", "preempted", "time_budget"})
+#: Lane colours (RGBA) of the mission's outcomes; other states cycle through ``_LANE_COLORS``.
+OUTCOME_COLORS = {"succeeded": 0x2E7D32FF, "failed": 0xC62828FF, "fault": 0x7F0000FF, "preempted": 0xEF6C00FF}
+_LANE_COLORS = (0x5C6BC0FF, 0x26A69AFF, 0x8D6E63FF, 0x42A5F5FF, 0x78909CFF, 0xAB47BCFF)
 
 
 def default_blueprint() -> rrb.Blueprint:
     """The 3D cell and the wrist camera on the left; the state lanes, time series (wrench,
     insertion gate, perception, ground truth) and the transition log on the right."""
     eye = rrb.EyeControls3D(position=(-0.45, -0.9, 0.95), look_target=(0.55, 0.12, 0.42), eye_up=(0.0, 0.0, 1.0))
+    marker = f"/{FAILURE_PLOT}"
     plots = rrb.Tabs(
-        rrb.TimeSeriesView(origin="plots", contents=["plots/force_n", "plots/torque_nm"], name="wrench"),
-        rrb.TimeSeriesView(origin="plots/insert", name="insertion gate"),
-        rrb.TimeSeriesView(origin="plots/perception", name="perception"),
-        rrb.TimeSeriesView(origin="plots/truth", name="ground truth"),
+        rrb.TimeSeriesView(origin="plots", contents=["plots/force_n", "plots/torque_nm", marker], name="wrench"),
+        rrb.TimeSeriesView(origin="plots/insert", contents=["$origin/**", marker], name="insertion gate"),
+        rrb.TimeSeriesView(origin="plots/perception", contents=["$origin/**", marker], name="perception"),
+        rrb.TimeSeriesView(origin="plots/truth", contents=["$origin/**", marker], name="ground truth"),
         name="time series",
     )
     return rrb.Blueprint(
@@ -60,6 +76,7 @@ def default_blueprint() -> rrb.Blueprint:
             ),
             column_shares=[3, 2],
         ),
+        rrb.TimePanel(state="collapsed", timeline="sim_time"),
         collapse_panels=True,
     )
 
@@ -67,6 +84,50 @@ def default_blueprint() -> rrb.Blueprint:
 def _any_values(fields: dict[str, Any]) -> rr.AnyValues:
     """Arbitrary named scalars/strings as one ``AnyValues`` batch (``AnyValues(**kw)`` types every kwarg as bool)."""
     return rr.AnyValues(**fields)  # mypy cannot see through a dict's value type here
+
+
+def transition_level(outcome: str, source: str, failure_outcomes: dict[str, tuple[str, ...]]) -> str:
+    """The TextLog level of a transition: ERROR for a fault, WARN for any other failure outcome
+    (``ALWAYS_FAILURES`` or one the source skill lists in its ``failures``), else INFO."""
+    if outcome == "fault":
+        return "ERROR"
+    if outcome in ALWAYS_FAILURES or outcome in failure_outcomes.get(source, ()):
+        return "WARN"
+    return "INFO"
+
+
+def state_configuration(leaf_states: tuple[str, ...]) -> rr.StateConfiguration:
+    """Every lane value with its colour: the mission's outcomes (and ``fault``) in fixed colours
+    (green succeeded, red failed, dark red fault, orange preempted), states in a cycle of calm ones."""
+    values = list(leaf_states) + [o for o in OUTCOME_COLORS if o not in leaf_states]
+    colors, n = [], 0
+    for value in values:
+        if value in OUTCOME_COLORS:
+            colors.append(OUTCOME_COLORS[value])
+        else:
+            colors.append(_LANE_COLORS[n % len(_LANE_COLORS)])
+            n += 1
+    return rr.StateConfiguration(values=values, colors=colors)
+
+
+def provenance(info: RunInfo) -> dict[str, Any]:
+    """What made the run, as plain data: mission, file, its SHA-256, chargehand version, backend
+    and its settings (JSON text), seed, rate (Hz), overrides, pacing, time budget (s), start."""
+    return {"mission": info.mission, "file": info.file, "mission_sha256": info.mission_sha256,
+            "version": info.version, "backend": info.backend,
+            "backend_settings": json.dumps(info.backend_settings, sort_keys=True, default=str),
+            "seed": info.seed, "rate_hz": info.rate_hz, "overrides": list(info.overrides),
+            "paced": info.paced, "time_budget_s": info.time_budget_s,
+            "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(info.wall_start))}
+
+
+def provenance_line(p: dict[str, Any]) -> str:
+    """One line for the viewer's log: ``mission X (file, sha256 abcd...) on sim, seed 1, ...``."""
+    sha = str(p.get("mission_sha256") or "")[:12] or "?"
+    overrides = p.get("overrides") or []
+    return (f"mission {p.get('mission')} ({p.get('file')}, sha256 {sha}) on {p.get('backend')}, "
+            f"seed {p.get('seed')}, {float(p.get('rate_hz') or 0):g} Hz, chargehand {p.get('version') or '?'}; "
+            f"overrides: {', '.join(overrides) if overrides else 'none'}")
 
 
 def _rgb(color: tuple[int, int, int] | None) -> Any:
@@ -99,6 +160,8 @@ class RerunRecorder(Observer):
         self._series: set[str] = set()
         self._urdf: dict[str, Any] = {}
         self._regions: tuple[str, ...] = ()
+        self._failure_outcomes: dict[str, tuple[str, ...]] = {}
+        self._failures: list[TransitionInfo] = []
         self._closed = False
 
     # -- time --------------------------------------------------------------------------------
@@ -131,11 +194,13 @@ class RerunRecorder(Observer):
     # -- hooks -------------------------------------------------------------------------------
     def on_run_start(self, info: RunInfo) -> None:
         self._regions = info.regions
+        self._failure_outcomes = dict(info.failure_outcomes)
         self._at(0, 0.0)
-        self.rec.log("executive/state", rr.StateConfiguration(values=list(info.leaf_states)), static=True)
-        self.rec.log("executive/run", rr.TextLog(f"mission {info.mission} on {info.backend}"),
-                     rr.AnyValues(mission=info.mission, file=info.file, backend=info.backend,
-                                  seed=info.seed, rate_hz=info.rate_hz), static=True)
+        self.rec.log("executive/state", state_configuration(info.leaf_states), static=True)
+        made = provenance(info)
+        self.rec.log("executive/run", rr.TextLog(provenance_line(made)), _any_values(made), static=True)
+        self.rec.log(FAILURE_PLOT, rr.SeriesPoints(names=["failure"], colors=[OUTCOME_COLORS["failed"]],
+                                                   markers=["cross"], marker_sizes=[8.0]), static=True)
 
     def on_transition(self, transition: TransitionInfo) -> None:
         self._at(transition.tick, transition.time_s)
@@ -150,7 +215,10 @@ class RerunRecorder(Observer):
             text += f" [{transition.outcome}]"
         if transition.reason:
             text += f": {transition.reason}"
-        self.rec.log("executive/transitions", rr.TextLog(text, level="INFO"),
+        level = transition_level(transition.outcome, transition.source, self._failure_outcomes)
+        if level != "INFO":
+            self._failures.append(transition)
+        self.rec.log("executive/transitions", rr.TextLog(text, level=level),
                      rr.AnyValues(source=transition.source, target=transition.target,
                                   event=transition.event, outcome=transition.outcome,
                                   reason=transition.reason, active="|".join(transition.active)))
@@ -174,13 +242,33 @@ class RerunRecorder(Observer):
             if result.failed_state:
                 text += f"; failing state {result.failed_state}: {result.failure}"
             fields = {k: v for k, v in result.summary.items() if isinstance(v, (int, float, str, bool))}
-            self.rec.log("executive/result", rr.TextLog(text, level="INFO" if result.exit_code == 0 else "WARN"),
+            failed = result.exit_code not in (0, 3)  # 3: preempted, as asked
+            level = "INFO" if result.exit_code == 0 else "ERROR" if failed else "WARN"
+            self.rec.log("executive/result", rr.TextLog(text, level=level),
                          _any_values({"outcome": result.outcome, "exit_code": result.exit_code,
                                       "failed_state": result.failed_state or "", "failure": result.failure,
                                       "sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
                                       "ticks": result.ticks, "preempted": result.preempted, **fields}))
+            if failed:
+                self._log_failure(result)
         finally:
             self.close()
+
+    def _log_failure(self, result: RunResult) -> None:
+        """The failure marker, at the transition that failed the run (the last failure outcome of
+        ``result.failed_state``), else at the end (a fault or a hard stop has no transition)."""
+        at = next((t for t in reversed(self._failures) if t.source == result.failed_state), None)
+        tick, time_s = (at.tick, at.time_s) if at is not None else (result.ticks, result.sim_time_s)
+        state = result.failed_state or (at.source if at is not None else "")
+        outcome = at.outcome if at is not None else result.outcome
+        reason = at.reason if at is not None else result.failure or result.fault or ""
+        self._tick = -1  # force set_time: this row may lie before the end
+        self._at(tick, time_s)
+        text = f"run failed in {state or '(no state)'}: {outcome}" + (f": {reason}" if reason else "")
+        self.rec.log(FAILURE_ENTITY, rr.TextLog(text, level="ERROR"),
+                     _any_values({"failed_state": state, "outcome": outcome, "reason": reason,
+                                  "exit_code": result.exit_code}))
+        self.rec.log(FAILURE_PLOT, rr.Scalars(1.0))
 
     def close(self) -> None:
         """Flush and disconnect (writes the file footer). Idempotent; blocks until flushed."""
