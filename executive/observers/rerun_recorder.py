@@ -162,6 +162,7 @@ class RerunRecorder(Observer):
         self._regions: tuple[str, ...] = ()
         self._failure_outcomes: dict[str, tuple[str, ...]] = {}
         self._failures: list[TransitionInfo] = []
+        self._active: tuple[str, ...] = ()
         self._closed = False
 
     # -- time --------------------------------------------------------------------------------
@@ -218,6 +219,7 @@ class RerunRecorder(Observer):
         level = transition_level(transition.outcome, transition.source, self._failure_outcomes)
         if level != "INFO":
             self._failures.append(transition)
+        self._active = transition.active
         self.rec.log("executive/transitions", rr.TextLog(text, level=level),
                      rr.AnyValues(source=transition.source, target=transition.target,
                                   event=transition.event, outcome=transition.outcome,
@@ -255,13 +257,17 @@ class RerunRecorder(Observer):
             self.close()
 
     def _log_failure(self, result: RunResult) -> None:
-        """The failure marker, at the transition that failed the run (the last failure outcome of
-        ``result.failed_state``), else at the end (a fault or a hard stop has no transition)."""
-        at = next((t for t in reversed(self._failures) if t.source == result.failed_state), None)
-        tick, time_s = (at.tick, at.time_s) if at is not None else (result.ticks, result.sim_time_s)
-        state = result.failed_state or (at.source if at is not None else "")
-        outcome = at.outcome if at is not None else result.outcome
-        reason = at.reason if at is not None else result.failure or result.fault or ""
+        """The failure marker: for a fault (or a hard stop, which has no transition) where the
+        run ended, in the state then active; otherwise at the transition that failed the run
+        (the last failure outcome of ``result.failed_state``), else where the run ended."""
+        at = None if result.fault else next(
+            (t for t in reversed(self._failures) if t.source == result.failed_state), None)
+        if at is not None:
+            tick, time_s, state, outcome, reason = at.tick, at.time_s, at.source, at.outcome, at.reason
+        else:
+            tick, time_s, outcome = result.ticks, result.sim_time_s, "fault" if result.fault else result.outcome
+            state = self._active[0] if result.fault and self._active else result.failed_state or ""
+            reason = result.fault or result.failure
         self._tick = -1  # force set_time: this row may lie before the end
         self._at(tick, time_s)
         text = f"run failed in {state or '(no state)'}: {outcome}" + (f": {reason}" if reason else "")
