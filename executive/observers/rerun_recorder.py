@@ -51,7 +51,8 @@ _LANE_COLORS = (0x5C6BC0FF, 0x26A69AFF, 0x8D6E63FF, 0x42A5F5FF, 0x78909CFF, 0xAB
 
 def default_blueprint() -> rrb.Blueprint:
     """The 3D cell and the wrist camera on the left; the state lanes, time series (wrench,
-    insertion gate, perception, ground truth) and the transition log on the right."""
+    insertion gate, perception, ground truth, control cycle; each marks a failure) and the
+    transition and failure log on the right. The time panel opens on ``sim_time``."""
     eye = rrb.EyeControls3D(position=(-0.45, -0.9, 0.95), look_target=(0.55, 0.12, 0.42), eye_up=(0.0, 0.0, 1.0))
     marker = f"/{FAILURE_PLOT}"
     plots = rrb.Tabs(
@@ -59,6 +60,7 @@ def default_blueprint() -> rrb.Blueprint:
         rrb.TimeSeriesView(origin="plots/insert", contents=["$origin/**", marker], name="insertion gate"),
         rrb.TimeSeriesView(origin="plots/perception", contents=["$origin/**", marker], name="perception"),
         rrb.TimeSeriesView(origin="plots/truth", contents=["$origin/**", marker], name="ground truth"),
+        rrb.TimeSeriesView(origin="plots/cycle", contents=["$origin/**", marker], name="control cycle"),
         name="time series",
     )
     return rrb.Blueprint(
