@@ -202,8 +202,6 @@ class RerunRecorder(Observer):
         self.rec.log("executive/state", state_configuration(info.leaf_states), static=True)
         made = provenance(info)
         self.rec.log("executive/run", rr.TextLog(provenance_line(made)), _any_values(made), static=True)
-        self.rec.log(FAILURE_PLOT, rr.SeriesPoints(names=["failure"], colors=[OUTCOME_COLORS["failed"]],
-                                                   markers=["cross"], marker_sizes=[8.0]), static=True)
 
     def on_transition(self, transition: TransitionInfo) -> None:
         self._at(transition.tick, transition.time_s)
@@ -276,6 +274,8 @@ class RerunRecorder(Observer):
         self.rec.log(FAILURE_ENTITY, rr.TextLog(text, level="ERROR"),
                      _any_values({"failed_state": state, "outcome": outcome, "reason": reason,
                                   "exit_code": result.exit_code}))
+        self.rec.log(FAILURE_PLOT, rr.SeriesPoints(names=["failure"], colors=[OUTCOME_COLORS["failed"]],
+                                                   markers=["cross"], marker_sizes=[8.0]), static=True)
         self.rec.log(FAILURE_PLOT, rr.Scalars(1.0))
 
     def close(self) -> None:

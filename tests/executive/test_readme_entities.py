@@ -59,7 +59,7 @@ def test_every_entity_the_readme_lists_is_in_an_ev_recording_and_back(ev_rrd: Pa
     missing = []
     for paths, content in readme_rows():
         for path in paths:
-            if content.startswith(CONDITIONAL):  # a typo would still show: the code must log it
+            if content.startswith(CONDITIONAL):  # not in a successful run; a typo would still show
                 sources = "".join(p.read_text() for d in ("executive", "skills") for p in (REPO / d).rglob("*.py"))
                 assert f'"{path}"' in sources, f"{path}: in the README, logged nowhere"
             elif not any(_pattern(path).match(e) for e in recorded):

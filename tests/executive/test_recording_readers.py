@@ -98,6 +98,7 @@ def test_a_failed_run_marks_where_and_why_it_failed(failed_rrd: Path):
 def test_a_successful_run_has_no_failure_marker_and_logs_at_info(ok_rrd: Path):
     assert read_rows(ok_rrd, "/executive/failure") == []
     assert read_rows(ok_rrd, "/plots/executive/failure") == []
+    assert read_rows(ok_rrd, "/plots/executive/failure", static=True) == []  # no empty series in the legend
     assert {t["TextLog:level"] for t in read_rows(ok_rrd, "/executive/transitions")} == {"INFO"}
     assert read_rows(ok_rrd, "/executive/result")[0]["TextLog:level"] == "INFO"
 
