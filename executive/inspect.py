@@ -8,6 +8,7 @@ from ``executive/result``, peak forces per state from ``plots/force_n`` when pre
 from __future__ import annotations
 
 import json
+import textwrap
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -225,19 +226,19 @@ def format_summary(s: RunSummary) -> str:
     if s.figures:
         lines.append("")
         lines.extend(f"{k}: {v}" for k, v in s.figures.items())
+    lines.extend(format_backend_settings(s.provenance))
     return "\n".join(lines)
 
 
 def format_provenance(p: dict[str, Any]) -> list[str]:
-    """The "what made this run" block (empty for recordings written before it was recorded)."""
+    """The "what made this run" block (empty for recordings written before it was recorded);
+    the backend's settings come last in the output (:func:`format_backend_settings`)."""
     if not p:
         return []
-    settings = p.get("backend_settings")
     lines = ["", "what made this run:",
              f"  mission file: {p.get('file', '?')} (sha256 {p.get('mission_sha256') or '?'})",
              f"  chargehand:   {p.get('version') or '?'}",
-             f"  backend:      {p.get('backend', '?')} "
-             f"{json.dumps(settings, sort_keys=True) if isinstance(settings, dict) else settings or ''}".rstrip(),
+             f"  backend:      {p.get('backend', '?')} (settings at the end)",
              f"  seed {p.get('seed')}, rate {float(p.get('rate_hz') or 0):g} Hz, "
              f"{'paced by the wall clock' if p.get('paced') else 'not paced'}, "
              f"time budget {float(p.get('time_budget_s') or 0):g} s, started {p.get('started_utc', '?')}"]
@@ -245,6 +246,16 @@ def format_provenance(p: dict[str, Any]) -> list[str]:
     lines.append("  overrides:    " + ("none" if not overrides else overrides[0]))
     lines.extend(f"                {o}" for o in overrides[1:])
     return lines
+
+
+def format_backend_settings(p: dict[str, Any], width: int = 100) -> list[str]:
+    """The backend's settings as JSON wrapped to ``width`` columns ([] if not recorded)."""
+    settings = p.get("backend_settings")
+    if settings in (None, "", {}):
+        return []
+    text = json.dumps(settings, sort_keys=True) if isinstance(settings, dict) else str(settings)
+    return ["", f"backend settings ({p.get('backend', '?')}):",
+            *textwrap.wrap(text, width, initial_indent="  ", subsequent_indent="  ")]
 
 
 @dataclass

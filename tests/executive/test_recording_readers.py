@@ -62,7 +62,8 @@ def test_inspect_prints_what_made_the_run(failed_rrd: Path):
     block = proc.stdout.split("what made this run:")[1].split("\n\n")[0]
     sha = hashlib.sha256((REPO / "missions/mock_demo.yaml").read_bytes()).hexdigest()
     assert sha in block and version("chargehand") in block and "seed 7" in block and "100 Hz" in block
-    assert '"stiffness_npm": 20000.0' in block
+    settings = proc.stdout.split("backend settings (mock):")[1]
+    assert '"stiffness_npm": 20000.0' in settings and max(len(line) for line in settings.splitlines()) <= 100
     for override in FAIL_SETS:
         assert override in block
     made = json.loads(chargehand("inspect", "--json", str(failed_rrd)).stdout)["provenance"]
