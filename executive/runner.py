@@ -29,7 +29,7 @@ from executive.cycle import CycleMeter
 from executive.ending import Ending, RunClosing
 from executive.errors import RunError
 from executive.load import CheckedMission
-from executive.observers.base import RunInfo, RunResult
+from executive.observers.base import RunInfo, RunResult, failure_outcomes
 from executive.session import ChartSession
 from executive.skill import Done
 from executive.telemetry import Record
@@ -304,7 +304,8 @@ def _run_info(runner: Runner) -> RunInfo:
                    tuple(compiled.lane_labels()), tuple(regions), runner.wall_t0, overrides=mission.overrides,
                    mission_sha256=mission.text_sha256,
                    backend_settings=settings.model_dump(mode="json") if settings is not None else {},
-                   paced=runner.paced, time_budget_s=runner.time_budget_s, **runner.info)
+                   paced=runner.paced, time_budget_s=runner.time_budget_s,
+                   **{"failure_outcomes": failure_outcomes(mission.root), **runner.info})
 
 
 def _short(value: Any) -> str:

@@ -22,7 +22,7 @@ from executive.cli.interrupts import INTERRUPTS, Interrupts
 from executive.errors import ChargehandError
 from executive.exitcodes import ExitCode
 from executive.load import CheckedMission, load_mission
-from executive.observers.base import RunResult, failure_outcomes
+from executive.observers.base import RunResult
 from executive.observers.console import ConsoleObserver
 from executive.registry import load_backends, load_skills
 from executive.runner import MAX_RATE_HZ, Runner
@@ -131,7 +131,7 @@ class RunCommand:
             return ExitCode.HARDWARE_FAULT
         try:
             runner = Runner(mission, backend, seed=args.seed, observers=observers, backend_name=name,
-                            info={"version": chargehand_version(), "failure_outcomes": failure_outcomes(mission.root)},
+                            info={"version": chargehand_version()},
                             paced=True if args.realtime else None,
                             time_budget_s=args.time_budget_s)
             result: RunResult
