@@ -136,6 +136,12 @@ def provenance_line(p: dict[str, Any]) -> str:
             f"overrides: {', '.join(overrides) if overrides else 'none'}")
 
 
+def _transform_columns(rows: list[np.ndarray]) -> Any:
+    """``Transform3D`` columns of (4, 4) poses (metres)."""
+    m = np.asarray(rows, dtype=np.float64)
+    return rr.Transform3D.columns(translation=m[:, :3, 3], mat3x3=m[:, :3, :3])
+
+
 def _rgb(color: tuple[int, int, int] | None) -> Any:
     return None if color is None else [list(color)]
 
@@ -171,14 +177,23 @@ class RerunRecorder(Observer):
         self._active: tuple[str, ...] = ()
         self._closed = False
         self._view_last: dict[str, float] = {}
+        self._axes: set[str] = set()
+        self._stamped = False
         self._view_pending: dict[str, tuple[tm.Record, int, float]] = {}
 
     # -- time --------------------------------------------------------------------------------
     def _at(self, tick: int, time_s: float) -> None:
+        """The time of what follows; set on the stream only when a row is logged (column
+        series carry their own times), which saves two calls per tick."""
         if tick != self._tick:
-            self._tick, self._time_s = tick, time_s
-            self.rec.set_time("tick", sequence=tick)
-            self.rec.set_time("sim_time", duration=time_s)
+            self._tick, self._time_s, self._stamped = tick, time_s, False
+
+    def _log(self, path: str, *args: Any, static: bool = False) -> None:
+        if not self._stamped and not static:
+            self.rec.set_time("tick", sequence=self._tick)
+            self.rec.set_time("sim_time", duration=self._time_s)
+            self._stamped = True
+        self.rec.log(path, *args, static=static)
 
     def _buffer(self, path: str, value: Any, make: Any) -> None:
         """Queue one row of a high-rate series; ``make(values)`` builds its columns."""
@@ -205,17 +220,17 @@ class RerunRecorder(Observer):
         self._regions = info.regions
         self._failure_outcomes = dict(info.failure_outcomes)
         self._at(0, 0.0)
-        self.rec.log("executive/state", state_configuration(info.leaf_states), static=True)
+        self._log("executive/state", state_configuration(info.leaf_states), static=True)
         made = provenance(info)
-        self.rec.log("executive/run", rr.TextLog(provenance_line(made)), _any_values(made), static=True)
+        self._log("executive/run", rr.TextLog(provenance_line(made)), _any_values(made), static=True)
 
     def on_transition(self, transition: TransitionInfo) -> None:
         self._at(transition.tick, transition.time_s)
         leaf = transition.active[0] if transition.active else transition.target
-        self.rec.log("executive/state", rr.StateChange(state=leaf))
+        self._log("executive/state", rr.StateChange(state=leaf))
         for region in self._regions:
             inside = [a for a in transition.active if a == region or a.startswith(region + "/")]
-            self.rec.log(f"executive/regions/{region}",
+            self._log(f"executive/regions/{region}",
                          rr.StateChange(state=inside[0]) if inside else rr.StateChange.cleared())
         text = f"{transition.source} -> {transition.target}"
         if transition.outcome:
@@ -226,7 +241,7 @@ class RerunRecorder(Observer):
         if level != "INFO":
             self._failures.append(transition)
         self._active = transition.active
-        self.rec.log("executive/transitions", rr.TextLog(text, level=level),
+        self._log("executive/transitions", rr.TextLog(text, level=level),
                      rr.AnyValues(source=transition.source, target=transition.target,
                                   event=transition.event, outcome=transition.outcome,
                                   reason=transition.reason, active="|".join(transition.active)))
@@ -236,7 +251,7 @@ class RerunRecorder(Observer):
 
     def on_log(self, level: str, text: str, state: str, tick: int, time_s: float) -> None:
         self._at(tick, time_s)
-        self.rec.log("executive/log", rr.TextLog(f"{state}: {text}" if state else text, level=level.upper()))
+        self._log("executive/log", rr.TextLog(f"{state}: {text}" if state else text, level=level.upper()))
 
     def on_record(self, record: tm.Record, tick: int, time_s: float) -> None:
         if isinstance(record, (tm.Transform, tm.JointAngles)) and tick > 0:
@@ -259,14 +274,14 @@ class RerunRecorder(Observer):
     def on_run_end(self, result: RunResult) -> None:
         try:
             self._at(result.ticks, result.sim_time_s)
-            self.rec.log("executive/state", rr.StateChange(state=result.outcome))
+            self._log("executive/state", rr.StateChange(state=result.outcome))
             text = f"outcome {result.outcome} (exit code {result.exit_code})"
             if result.failed_state:
                 text += f"; failing state {result.failed_state}: {result.failure}"
             fields = {k: v for k, v in result.summary.items() if isinstance(v, (int, float, str, bool))}
             failed = result.exit_code not in (0, 3)  # 3: preempted, as asked
             level = "INFO" if result.exit_code == 0 else "ERROR" if failed else "WARN"
-            self.rec.log("executive/result", rr.TextLog(text, level=level),
+            self._log("executive/result", rr.TextLog(text, level=level),
                          _any_values({"outcome": result.outcome, "exit_code": result.exit_code,
                                       "failed_state": result.failed_state or "", "failure": result.failure,
                                       "sim_time_s": result.sim_time_s, "wall_time_s": result.wall_time_s,
@@ -291,12 +306,12 @@ class RerunRecorder(Observer):
         self._tick = -1  # force set_time: this row may lie before the end
         self._at(tick, time_s)
         text = f"run failed in {state or '(no state)'}: {outcome}" + (f": {reason}" if reason else "")
-        self.rec.log(FAILURE_ENTITY, rr.TextLog(text, level="ERROR"),
+        self._log(FAILURE_ENTITY, rr.TextLog(text, level="ERROR"),
                      _any_values({"failed_state": state, "outcome": outcome, "reason": reason,
                                   "exit_code": result.exit_code}))
-        self.rec.log(FAILURE_PLOT, rr.SeriesPoints(names=["failure"], colors=[OUTCOME_COLORS["failed"]],
+        self._log(FAILURE_PLOT, rr.SeriesPoints(names=["failure"], colors=[OUTCOME_COLORS["failed"]],
                                                    markers=["cross"], marker_sizes=[8.0]), static=True)
-        self.rec.log(FAILURE_PLOT, rr.Scalars(1.0))
+        self._log(FAILURE_PLOT, rr.Scalars(1.0))
 
     def close(self) -> None:
         """Flush and disconnect (writes the file footer). Idempotent; blocks until flushed."""
@@ -310,7 +325,7 @@ class RerunRecorder(Observer):
 
     # -- records -----------------------------------------------------------------------------
     def _log_record(self, r: tm.Record) -> None:
-        log = self.rec.log
+        log = self._log
         if isinstance(r, tm.Scalars):
             if r.names and r.path not in self._series:
                 self._series.add(r.path)
@@ -319,9 +334,10 @@ class RerunRecorder(Observer):
                          lambda rows: rr.Scalars.columns(scalars=np.array(rows)))
         elif isinstance(r, tm.Transform):
             m = np.asarray(r.matrix, dtype=np.float64)
-            log(r.path, rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3]))
-            if r.axis_length_m:
-                log(r.path, rr.TransformAxes3D(axis_length=r.axis_length_m))
+            if r.axis_length_m and r.path not in self._axes:
+                self._axes.add(r.path)
+                log(r.path, rr.TransformAxes3D(axis_length=r.axis_length_m), static=True)
+            self._buffer(r.path, m, _transform_columns)
         elif isinstance(r, tm.Points3D):
             log(r.path, rr.Points3D(r.positions, radii=r.radii_m, colors=_rgb(r.color_rgb)))
         elif isinstance(r, tm.LineStrip3D):
@@ -360,7 +376,7 @@ class RerunRecorder(Observer):
         tree.log_urdf_to_recording(self.rec)
         m = np.eye(4) if r.root2parent is None else np.asarray(r.root2parent, dtype=np.float64)
         root_frame = f"{name}/{tree.root_link().name}"
-        self.rec.log(f"{r.path}/root", rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3],
+        self._log(f"{r.path}/root", rr.Transform3D(translation=m[:3, 3], mat3x3=m[:3, :3],
                                                        parent_frame=f"tf#/{parent}" if parent else "tf#/",
                                                        child_frame=root_frame), static=True)
         self._urdf[r.path] = {j.name: j for j in tree.joints() if j.joint_type != "fixed"}
