@@ -110,11 +110,22 @@ class Runner:
             raise RunError("the run has already started")
         self._started = True
         self.wall_t0 = time.time()
+        self._preload()
         self.bus.run_start(_run_info(self))
         for record in self.backend.static_telemetry():
             self.bus.record(record, 0, 0.0)
         self.chart.start()
         self._check_terminated()
+
+    def _preload(self) -> None:
+        """Each skill state's :meth:`~executive.skill.Skill.preload`, before anything moves."""
+        for node in self.mission.root.walk():
+            if isinstance(node, SkillNode) and node.skill_cls is not None and node.params is not None:
+                try:
+                    node.skill_cls.preload(node.params)
+                except Exception as exc:
+                    raise RunError(f"state '{node.path_str}': skill '{node.skill_cls.name}' could not load "
+                                   f"what it needs: {type(exc).__name__}: {exc}") from exc
 
     def abandon(self, reason: str) -> RunResult:
         """End a run that never started (e.g. a signal arrived while the backend started): the
@@ -123,6 +134,7 @@ class Runner:
             raise RunError("the run has already started; preempt() it instead")
         self._started = True
         self.wall_t0 = time.time()
+        self._preload()
         self.bus.run_start(_run_info(self))
         self.ending.request_hard_stop(0)
         self._finish("preempted", reason=reason)

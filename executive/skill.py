@@ -182,6 +182,13 @@ class Skill(Generic[P]):
         return ()
 
     @classmethod
+    def preload(cls, params: BaseModel) -> None:
+        """Load what a state of this skill needs (a model, templates) before the run starts, so
+        that ``start`` never stalls the control cycle. The runner calls it once per state, before
+        the first motion; an exception ends the run before anything moves. Blocks. Default:
+        nothing."""
+
+    @classmethod
     def contract_example(cls) -> tuple[dict[str, Any], dict[str, Any]]:
         """Example ``(params, blackboard)`` the skill contract test runs the skill with.
         Override when the skill has required params or reads blackboard keys."""

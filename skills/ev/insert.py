@@ -125,6 +125,12 @@ class SvmInsert(Skill[InsertParams]):
     reads = ("port2base",)
 
     @classmethod
+    def preload(cls, params: BaseModel) -> None:
+        """Load the contact model (scikit-learn, skops: about 1.3 s the first time) before the run."""
+        assert isinstance(params, InsertParams)
+        contact_model(params.model or default_model_path())
+
+    @classmethod
     def contract_example(cls) -> tuple[dict, dict]:
         return {}, {"port2base": _nominal_port()}
 

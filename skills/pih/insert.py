@@ -139,6 +139,12 @@ class DmpInsert(Skill[DmpInsertParams]):
     failures = ("force_limit", "stalled", "not_inserted")
 
     @classmethod
+    def preload(cls, params: BaseModel) -> None:
+        """Fit the demonstration's DMP (and import SciPy's filters) before the run."""
+        assert isinstance(params, DmpInsertParams)
+        fitted_dmp(params.demonstration, params.basis_per_s)
+
+    @classmethod
     def blackboard_reads(cls, params: BaseModel) -> frozenset[str]:
         assert isinstance(params, DmpInsertParams)  # the registry passes this skill's own Params
         return frozenset([params.hole_key])
