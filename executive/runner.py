@@ -14,6 +14,7 @@ loop acts on them at the next tick. ``step()`` single-steps (also while paused).
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -110,22 +111,16 @@ class Runner:
             raise RunError("the run has already started")
         self._started = True
         self.wall_t0 = time.time()
-        self._preload()
+        preload_skills(self.mission.root)
+        # what loading allocated stays out of the collector's reach while the loop runs: the
+        # longest collection pause drops about 3x (tests/benchmarks/bench_gc.py); undone at the end
+        gc.collect()
+        gc.freeze()
         self.bus.run_start(_run_info(self))
         for record in self.backend.static_telemetry():
             self.bus.record(record, 0, 0.0)
         self.chart.start()
         self._check_terminated()
-
-    def _preload(self) -> None:
-        """Each skill state's :meth:`~executive.skill.Skill.preload`, before anything moves."""
-        for node in self.mission.root.walk():
-            if isinstance(node, SkillNode) and node.skill_cls is not None and node.params is not None:
-                try:
-                    node.skill_cls.preload(node.params)
-                except Exception as exc:
-                    raise RunError(f"state '{node.path_str}': skill '{node.skill_cls.name}' could not load "
-                                   f"what it needs: {type(exc).__name__}: {exc}") from exc
 
     def abandon(self, reason: str) -> RunResult:
         """End a run that never started (e.g. a signal arrived while the backend started): the
@@ -134,7 +129,6 @@ class Runner:
             raise RunError("the run has already started; preempt() it instead")
         self._started = True
         self.wall_t0 = time.time()
-        self._preload()
         self.bus.run_start(_run_info(self))
         self.ending.request_hard_stop(0)
         self._finish("preempted", reason=reason)
@@ -305,6 +299,19 @@ class Runner:
                                          self.visits.done, summary)
         self.bus.run_end(self.result)
         self.bus.close()
+        gc.unfreeze()
+
+
+def preload_skills(root: StateNode) -> None:
+    """Each skill state's :meth:`~executive.skill.Skill.preload`, before anything moves. Blocks.
+    Raises RunError naming the state when one cannot load what it needs."""
+    for node in root.walk():
+        if isinstance(node, SkillNode) and node.skill_cls is not None and node.params is not None:
+            try:
+                node.skill_cls.preload(node.params)
+            except Exception as exc:
+                raise RunError(f"state '{node.path_str}': skill '{node.skill_cls.name}' could not load "
+                               f"what it needs: {type(exc).__name__}: {exc}") from exc
 
 
 def _run_info(runner: Runner) -> RunInfo:
