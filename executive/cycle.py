@@ -23,8 +23,9 @@ import numpy as np
 from executive.telemetry import Scalars
 
 PARTS = ("executive", "skills", "backend", "observers", "physics")
-"""The parts a cycle is split into. ``backend`` is the command and state exchange (a simulated
-backend's physics steps, when it reports them as ``last_physics_ns``, are ``physics``)."""
+"""The parts a cycle is split into. ``backend`` is the command and state exchange; ``physics``
+is the simulated robot, when a backend reports it as ``last_physics_ns``: the physics steps and
+the simulated controller (what on a real arm runs on the robot's own controller)."""
 
 _CYCLE_NAMES = ("total (us)", "executive (us)", "skills (us)", "backend (us)", "observers (us)", "physics (us)")
 _DEADLINE_NAMES = ("worst overrun (us)", "deadline misses")

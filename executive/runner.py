@@ -15,6 +15,7 @@ loop acts on them at the next tick. ``step()`` single-steps (also while paused).
 from __future__ import annotations
 
 import gc
+import sys
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -41,6 +42,9 @@ MAX_RATE_HZ = 500.0
 DEFAULT_TIME_BUDGET_S = 3600.0
 """Run time (simulated or wall) after which a run is ended through its recovery path, when the
 mission's root sets no ``timeout_s``."""
+REALTIME_SWITCH_INTERVAL_S = 0.0005
+"""Python's thread switch interval on a wall-clock run (default 5 ms): how long the loop may
+wait for the GIL while an observer's thread (the recorder) holds it."""
 _SKILLS, _BACKEND, _OBSERVERS, _PHYSICS = 1, 2, 3, 4  # parts of a cycle (executive.cycle.PARTS)
 _now_ns = time.perf_counter_ns
 
@@ -171,6 +175,9 @@ class Runner:
 
     def run(self, max_ticks: int | None = None) -> RunResult:
         """Run until the mission ends (or ``max_ticks``). Blocks; honours pause/preempt."""
+        switch_s = sys.getswitchinterval()
+        if self.clock.realtime:  # an observer's thread gives the GIL back to the loop within 0.5 ms
+            sys.setswitchinterval(REALTIME_SWITCH_INTERVAL_S)
         try:
             if not self._started:
                 self.start()
@@ -189,6 +196,8 @@ class Runner:
                 self._crash(exc)
             if not isinstance(exc, Exception):
                 raise
+        finally:
+            sys.setswitchinterval(switch_s)
         assert self.result is not None
         return self.result
 

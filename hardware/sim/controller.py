@@ -59,6 +59,9 @@ class SimRobot(EngineRobot):
         self._kp = [gains[0]] * 6
         self._kd = [gains[1]] * 6
         self._q, self._qd = self._read_joints()
+        self._kinematics_of: np.ndarray | None = None  # the joint array _tcp and _twist belong to
+        self._tcp = np.eye(4)
+        self._twist = np.zeros(6)
         self.engine = MotionEngine(kinematics, limits, self._q)
         self._q_sent = self._q.copy()
         self._wrench_offset = np.zeros(6)
@@ -140,8 +143,13 @@ class SimRobot(EngineRobot):
 
     # ------------------------------------------------------------------ Robot API
     def state(self) -> RobotState:
-        tcp = self.kinematics.tcp2base(self._q)
-        twist = self.kinematics.jacobian_tcp(self._q) @ self._qd
+        """The state after the last physics step. Blocks never. The kinematics (TCP pose and
+        twist) are computed once per step however often skills, guards and telemetry ask."""
+        if self._kinematics_of is not self._q:
+            self._tcp = self.kinematics.tcp2base(self._q)
+            self._twist = self.kinematics.jacobian_tcp(self._q) @ self._qd
+            self._kinematics_of = self._q
+        tcp, twist = self._tcp.copy(), self._twist.copy()
         e = self.engine
         return RobotState(time_s=self.time_s, q_rad=self._q.copy(), qd_radps=self._qd.copy(),
                           tcp2base=tcp, tcp_twist_base=twist,

@@ -42,6 +42,11 @@ def robot_model_records(limits: SafetyLimits) -> list[tm.Record]:
     ]
 
 
+VIEW_HZ = 25.0
+"""Most pose and ground-truth records per second of sim time (the 3D view; the wrench keeps
+every tick)."""
+
+
 class RobotTelemetry:
     """Per-tick records of a robot: wrench every tick; joints and TCP every ``every`` ticks."""
 
@@ -49,9 +54,21 @@ class RobotTelemetry:
     PATH_STEP_M = 0.0005
 
     def __init__(self, every: int = 5, path_every: int = 25) -> None:
-        self.every = max(1, every)
-        self.path_every = max(self.every, path_every)
+        self.every = self._every_setting = max(1, every)
+        self.path_every = self._path_setting = max(self.every, path_every)
         self._path: list[tuple[float, float, float]] = []
+        self._dt_s = 0.0
+
+    def set_period(self, dt_s: float) -> int:
+        """Scale the pose cadence to the control period ``dt_s`` (s): poses at most
+        :data:`VIEW_HZ` per second of sim time however fast the loop runs (at 125 Hz the
+        settings as given; at 500 Hz four times fewer ticks carry a pose). Returns ``every``."""
+        if dt_s != self._dt_s and dt_s > 0:
+            self._dt_s = dt_s
+            scale = max(1, round(1.0 / (dt_s * VIEW_HZ * self._every_setting)))
+            self.every = self._every_setting * scale
+            self.path_every = self._path_setting * scale
+        return self.every
 
     def records(self, tick: int, state: RobotState) -> Sequence[tm.Record]:
         w = state.wrench_tcp

@@ -53,6 +53,7 @@ class MockBackend:
         self._telemetry = RobotTelemetry(settings.telemetry_every)
 
     def step(self, dt_s: float) -> None:
+        self._telemetry.set_period(dt_s)
         self.robot.step(dt_s)
 
     def fault(self) -> str | None:

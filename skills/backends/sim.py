@@ -7,6 +7,7 @@ insertion depth) goes to the recording and to the run summary, never to skills.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -70,9 +71,12 @@ class SimBackend:
         self._pending.append(tm.Scalars(f"plots/perception/{what}_error", [position_mm, angle_deg],
                                         ("position mm", "rotation deg")))
     def step(self, dt_s: float) -> None:
-        before = self.cell.physics_ns
+        self._every = self._telemetry.set_period(dt_s)
+        # the whole simulated robot (physics and the simulated UR controller: trajectory
+        # sampling, servo IK, guards at 1 kHz), which on a real arm runs on its controller
+        before = time.perf_counter_ns()
         self.cell.step(dt_s)
-        self.last_physics_ns = self.cell.physics_ns - before
+        self.last_physics_ns = time.perf_counter_ns() - before
 
     def fault(self) -> str | None:
         return self.robot.state().fault

@@ -5,6 +5,7 @@ depth, tilt) goes to the recording and to the run summary, never to skills.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -48,6 +49,7 @@ class PihSimBackend:
         self._max_depth_m = -1.0
         self._closed = False
         self._pending: list[tm.Record] = []
+        self.last_physics_ns = 0
         self._mount = set(MOUNT_JOINTS)
         self.estimate_errors: dict[str, tuple[float, float]] = {}
 
@@ -70,7 +72,10 @@ class PihSimBackend:
         self._pending.append(tm.Scalars(f"plots/perception/{what}_error", [mm, deg], ("position mm", "rotation deg")))
 
     def step(self, dt_s: float) -> None:
+        self._every = self._telemetry.set_period(dt_s)
+        before = time.perf_counter_ns()  # the simulated robot, as in the EV cell's backend
         self.cell.step(dt_s)
+        self.last_physics_ns = time.perf_counter_ns() - before
 
     def fault(self) -> str | None:
         return self.robot.state().fault
