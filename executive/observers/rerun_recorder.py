@@ -25,6 +25,7 @@ end of the run whatever happened.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import time
 from pathlib import Path
@@ -36,9 +37,14 @@ import rerun.blueprint as rrb
 
 from executive import telemetry as tm
 from executive.observers.base import Observer, RunInfo, RunResult, TransitionInfo
+from executive.observers.rrd_file import RrdClaim, incomplete
+
+log = logging.getLogger("chargehand.recording")
 
 APP_ID = "chargehand"
 BATCH_ROWS = 256
+FLUSH_TIMEOUT_S = 10.0
+"""Longest wait for the sinks at the end of a run (a viewer that is gone is given up on)."""
 VIEW_HZ = 30.0
 """Most poses and joint angles per second (of sim time) per entity for the 3D view: nobody
 reads a 500 Hz arm; the last one before the end is always written. Series (``Scalars``: the
@@ -157,8 +163,12 @@ class RerunRecorder(Observer):
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
         blueprint = default_blueprint()
         sinks: list[Any] = []
+        self.error: str | None = None
+        """Why the recording is not complete (set by :meth:`close`), or None."""
+        self._claim: RrdClaim | None = None
         if self.rrd_path is not None:
             self.rrd_path.parent.mkdir(parents=True, exist_ok=True)
+            self._claim = RrdClaim(self.rrd_path)  # before the sink truncates the file
             sinks.append(rr.FileSink(str(self.rrd_path)))
         if connect_url:
             sinks.append(rr.GrpcSink(connect_url))
@@ -318,10 +328,18 @@ class RerunRecorder(Observer):
         if self._closed:
             return
         self._closed = True
-        self._flush_view()
-        self._flush_columns()
-        self.rec.flush()
-        self.rec.disconnect()
+        try:
+            self._flush_view()
+            self._flush_columns()
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except Exception as exc:  # a dead viewer: the file sink still gets its footer below
+            log.warning("recording: %s", exc)
+        finally:
+            self.rec.disconnect()
+            if self._claim is not None:
+                self._claim.release()
+        if self.rrd_path is not None:
+            self.error = incomplete(self.rrd_path)
 
     # -- records -----------------------------------------------------------------------------
     def _log_record(self, r: tm.Record) -> None:

@@ -21,7 +21,7 @@ def _closed_port() -> int:
 def test_a_viewer_that_is_not_there_neither_stalls_the_run_nor_the_exit(tmp_path: Path):
     rrd = tmp_path / "dead-viewer.rrd"
     start = time.monotonic()
-    proc = subprocess.run([str(BIN), "run", "missions/mock_demo.yaml", "--rrd", str(rrd), "--quiet",
+    proc = subprocess.run([str(BIN / "chargehand"), "run", "missions/mock_demo.yaml", "--rrd", str(rrd), "--quiet",
                            "--connect", f"rerun+http://127.0.0.1:{_closed_port()}/proxy"],
                           cwd=REPO, capture_output=True, text=True, timeout=300)
     elapsed = time.monotonic() - start

@@ -1,0 +1,90 @@
+"""A recording file's life on disk: claimed by one run, checked whole when it closes.
+
+Two runs writing the same ``--rrd`` path would interleave their bytes into a file neither
+viewer nor ``inspect`` can read. A run therefore claims its path first, with a lock file beside
+it (``NAME.rrd.lock``, created exclusively, holding the writer's pid): a second run is told
+which process writes there and stops before anything moves. A lock left by a process that no
+longer exists (killed) is taken over.
+
+When the recording closes, the file must end with its footer: a write that failed (a full
+disk, a file-size limit) leaves it without one, and the run reports the recording as not
+complete instead of printing the path of an unreadable file.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+
+from executive.errors import ChargehandError
+
+
+class RrdClaim:
+    """The exclusive right of this process to write ``path`` (a ``.rrd``); :meth:`release`
+    when the file is closed. Raises ChargehandError when another live process holds it."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.lock = path.with_name(path.name + ".lock")
+        self._held = False
+        for _ in range(2):
+            try:
+                fd = os.open(self.lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            except FileExistsError:
+                owner = _owner(self.lock)
+                if owner is not None and _alive(owner):
+                    raise ChargehandError(f"--rrd {path}: another run (pid {owner}) is writing this recording; "
+                                          "choose another path or wait for it to end") from None
+                self.lock.unlink(missing_ok=True)  # left by a process that is gone
+                continue
+            except OSError as exc:
+                raise ChargehandError(f"--rrd {path}: cannot write beside it ({exc.strerror})") from None
+            with os.fdopen(fd, "w") as f:
+                f.write(f"{os.getpid()}\n")
+            self._held = True
+            return
+        raise ChargehandError(f"--rrd {path}: could not claim {self.lock}")
+
+    def release(self) -> None:
+        """Remove the lock file (idempotent)."""
+        if self._held:
+            self._held = False
+            self.lock.unlink(missing_ok=True)
+
+
+def _owner(lock: Path) -> int | None:
+    try:
+        return int(lock.read_text(encoding="ascii", errors="replace").strip() or "0") or None
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def incomplete(path: Path) -> str | None:
+    """Why the closed recording at ``path`` is not whole (missing, empty, no footer), or None.
+    Reads only the footer (milliseconds). Blocks."""
+    import rerun as rr
+
+    if not path.exists() or path.stat().st_size == 0:
+        return f"{path} was not written"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            rr.chunk.RrdReader(str(path))
+        except Exception as exc:
+            return f"{path} cannot be read: {exc}"
+    if any("no footer" in str(w.message) for w in caught):
+        return f"{path} has no footer: a write failed (disk full?); what was written can still be inspected"
+    return None

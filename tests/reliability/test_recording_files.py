@@ -1,0 +1,64 @@
+"""Recordings survive the disk and each other (issue 8, class 6): a second run aimed at a
+recording another run is writing is told and moves nothing; a lock left by a killed run is
+taken over; a write that fails (here a file-size limit, as a full disk would) makes the run a
+failure that says so, after the robot was made safe, instead of printing an unreadable path."""
+
+from __future__ import annotations
+
+import resource
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+from tests.executive.helpers import BIN, REPO, rrd_verify
+
+CHARGEHAND = str(BIN / "chargehand")
+
+
+def test_a_second_run_on_the_same_recording_is_refused_and_the_first_file_stays_whole(tmp_path: Path):
+    rrd = tmp_path / "shared.rrd"
+    first = subprocess.Popen([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd), "--realtime"],
+                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert first.stdout is not None
+    for line in first.stdout:  # the first run is under way: its recording is open
+        if "-> approach" in line:
+            break
+    second = subprocess.run([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd)], cwd=REPO,
+                            capture_output=True, text=True, timeout=300)
+    out, _ = first.communicate(timeout=300)
+    assert second.returncode == 2, second.stdout + second.stderr
+    assert f"another run (pid {first.pid}) is writing this recording" in second.stderr
+    assert "-> approach" not in second.stdout  # nothing moved
+    assert first.returncode == 0, out
+    assert rrd_verify(rrd).returncode == 0
+    assert not (tmp_path / "shared.rrd.lock").exists()
+
+
+def test_a_lock_left_by_a_killed_run_is_taken_over(tmp_path: Path):
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    rrd = tmp_path / "stale.rrd"
+    (tmp_path / "stale.rrd.lock").write_text(f"{gone.pid}\n")
+    proc = subprocess.run([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd), "--quiet"], cwd=REPO,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert rrd_verify(rrd).returncode == 0
+
+
+def _small_files() -> None:  # in the child: writes past 64 KiB fail with EFBIG, as on a full disk
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+
+
+def test_a_recording_that_could_not_be_written_fails_the_run_after_the_robot_is_safe(tmp_path: Path):
+    rrd = tmp_path / "full.rrd"
+    start = time.monotonic()
+    proc = subprocess.run([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd), "--quiet"], cwd=REPO,
+                          capture_output=True, text=True, timeout=300, preexec_fn=_small_files)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 1, out
+    assert "outcome: succeeded" in out  # the mission itself ran to its end, the robot stopped
+    assert "the recording is not complete" in out and "Traceback" not in out
+    assert f"recording: {rrd}" not in proc.stdout  # no path printed as if it were readable
+    assert time.monotonic() - start < 300
