@@ -43,12 +43,13 @@ class _BrokenCommand:
 def builtin_commands() -> list[Any]:
     from executive.cli.campaign_cmd import CampaignCommand
     from executive.cli.commands import GraphCommand, SchemaCommand, SkillsCommand, ValidateCommand
+    from executive.cli.fault_args import FaultsCommand
     from executive.cli.inspect_cmd import InspectCommand
     from executive.cli.run_cmd import RunCommand
     from executive.cli.skill_cmds import CheckSkillCommand, NewSkillCommand
 
     return [RunCommand(), ValidateCommand(), InspectCommand(), CampaignCommand(), SkillsCommand(), GraphCommand(),
-            SchemaCommand(), CheckSkillCommand(), NewSkillCommand()]
+            SchemaCommand(), CheckSkillCommand(), NewSkillCommand(), FaultsCommand()]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,10 +18,12 @@ from pathlib import Path
 from typing import Any
 
 from executive.cli.commands import add_override_args, overrides_of
+from executive.cli.fault_args import add_fault_args, load_with_faults
 from executive.cli.interrupts import INTERRUPTS, Interrupts
 from executive.errors import ChargehandError
 from executive.exitcodes import ExitCode
-from executive.load import CheckedMission, load_mission
+from executive.faults import FaultRun, ResolvedFault, apply_faults
+from executive.load import CheckedMission
 from executive.observers.base import RunResult
 from executive.observers.console import ConsoleObserver
 from executive.registry import load_backends, load_skills
@@ -67,6 +69,7 @@ class RunCommand:
     def configure(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("mission", metavar="MISSION.yaml")
         add_override_args(parser)
+        add_fault_args(parser)
         parser.add_argument("--host", help="robot controller address (sets robot.settings.ur.host)")
         parser.add_argument("--seed", type=int, default=0, help="randomisation seed of the simulation (default 0)")
         out = parser.add_mutually_exclusive_group()
@@ -97,13 +100,13 @@ class RunCommand:
         if args.host:
             overrides.append((f"--host {args.host}", f"robot.settings.ur.host={args.host}"))
         backends = load_backends()
-        mission = load_mission(args.mission, load_skills(), backends, overrides)
+        mission, faults = load_with_faults(args.mission, overrides, args.faults, load_skills(), backends)
         interrupts.check("while the mission was checked")
         name = mission.spec.robot.backend
         rrd = None if args.no_rrd else Path(args.rrd) if args.rrd else default_rrd_path(mission.name)
         recorder = self._recorder(rrd, args.connect, args.spawn)  # before anything can move
         try:
-            code = self._run_with(mission, backends.get(name)(), name, recorder, args, interrupts)
+            code = self._run_with(mission, backends.get(name)(), name, recorder, args, interrupts, faults)
         finally:
             if recorder is not None:
                 recorder.close()
@@ -119,7 +122,7 @@ class RunCommand:
 
     @staticmethod
     def _run_with(mission: CheckedMission, factory: Any, name: str, recorder: Any, args: argparse.Namespace,
-                  interrupts: Interrupts) -> int:
+                  interrupts: Interrupts, faults: list[ResolvedFault]) -> int:
         """Start the backend, run the mission on it, close the backend; the exit code."""
         observers: list[Any] = [ConsoleObserver(quiet=args.quiet)]
         if recorder is not None:
@@ -130,6 +133,7 @@ class RunCommand:
             print(f"chargehand: backend '{name}' failed to start: {type(exc).__name__}: {exc}", file=sys.stderr)
             return ExitCode.HARDWARE_FAULT
         try:
+            apply_faults(faults, FaultRun(backend, name, mission, args.seed))
             runner = Runner(mission, backend, seed=args.seed, observers=observers, backend_name=name,
                             info={"version": chargehand_version()}, paced=True if args.realtime else None,
                             time_budget_s=args.time_budget_s)

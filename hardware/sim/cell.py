@@ -12,6 +12,7 @@ Example::
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -26,11 +27,12 @@ from hardware.kinematics import Ur5Kinematics
 from hardware.sim import camera as cam
 from hardware.sim.config import CellConfig
 from hardware.sim.controller import SimRobot
+from hardware.sim.faults import CellFaults
 from hardware.sim.port import CoverDetent, tag2cover_closed
 from hardware.sim.randomize import Scenario, make_scenario
 from hardware.sim.scene import ARM_JOINTS, build_scene
 from hardware.sim.tool import MOUNT_JOINTS, CompliantTool, tcp2flange_nominal
-from hardware.transforms import FloatArray, invert, pose_from_pos_quat, translation
+from hardware.transforms import FloatArray, invert, pos_quat_from_pose, pose_from_pos_quat, translation
 
 SETTLE_S = 0.3
 
@@ -114,6 +116,10 @@ class ChargingCell:
             self.capture, self.intrinsics, (cfg.robot.position_gain, cfg.robot.velocity_gain))
         self._steps = 0
         self._closed = False
+        self._occluder: int | None = None
+        self.faults = CellFaults({"occlude": self._occlude, "jam": self._jam, "move_port": self._move_port,
+                                  "slip": self._slip})
+        """Fault switches (:mod:`hardware.sim.faults`); none scheduled by default."""
         self.physics_ns = 0
         """Wall time spent in PyBullet's ``stepSimulation`` so far, ns."""
         # settle gravity sag of the mount and the joint motors, then restart the clock at 0
@@ -173,6 +179,9 @@ class ChargingCell:
             )
         self.robot.control_tick(n_int, self._physics_step, self.detent.update)
         self._steps += n_int
+        if self.faults.windows:
+            self.robot.reading_filter = self.faults.wrench
+            self.faults.update(self.time_s)
 
     def run_until_settled(self, timeout_s: float = 30.0, dt_s: float = 0.008) -> MotionStatus:
         """Step while the robot's motion is MOVING (at most ``timeout_s`` simulated seconds);
@@ -225,7 +234,45 @@ class ChargingCell:
 
     def capture(self) -> CameraFrame:
         """A camera frame at the current simulated time (``robot.capture()`` calls this)."""
-        return CameraFrame(self.render(), self.intrinsics, self.time_s)
+        return CameraFrame(self.faults.image(self.render(), self.time_s), self.intrinsics, self.time_s)
+
+    # ------------------------------------------------------------------ fault actions
+    def _occlude(self, on: bool) -> None:
+        """Hang a grey card (visual only) 8 mm in front of the closed cover, over the tag."""
+        sc, cfg = self.scene, self.config
+        if on and self._occluder is None:
+            w, h = cfg.tag.size_m
+            shape = p.createVisualShape(p.GEOM_BOX, halfExtents=[w, h, 0.0005], rgbaColor=[0.5, 0.5, 0.5, 1],
+                                        physicsClientId=sc.client)
+            self._occluder = p.createMultiBody(0.0, -1, shape, physicsClientId=sc.client)
+        if self._occluder is None:
+            return
+        cx, cy = cfg.tag.center_xy_m
+        where = self.scenario.port2base @ translation(cx, cy, -0.0125) if on else translation(0.0, 0.0, -10.0)
+        pos, q_xyzw = pos_quat_from_pose(where)
+        p.resetBasePositionAndOrientation(self._occluder, pos, q_xyzw, physicsClientId=sc.client)
+
+    def _jam(self, torque_nm: float | None) -> None:
+        """Hold the cover hinge still with ``torque_nm`` (None: give it back to the detent)."""
+        if torque_nm is None:
+            self.detent.release()
+            return
+        self.detent.lock(torque_nm)
+
+    def _move_port(self, offset_m: FloatArray) -> None:
+        """Move the port body by ``offset_m`` (3,) in base; the truth follows."""
+        sc = self.scene
+        moved = translation(*(float(v) for v in offset_m)) @ self.scenario.port2base
+        pos, q_xyzw = pos_quat_from_pose(moved)
+        p.resetBasePositionAndOrientation(sc.port, pos, q_xyzw, physicsClientId=sc.client)
+        self.scenario = dataclasses.replace(self.scenario, port2base=moved)
+
+    def _slip(self, offset_m: FloatArray | None) -> None:
+        """Shift the plug in the gripper by ``offset_m`` (2,) in TCP x-y (None: back in place)."""
+        rest = np.zeros(5)
+        if offset_m is not None:
+            rest[:2] = offset_m[:2]
+        self.tool.rest_q = rest
 
     # ------------------------------------------------------------------ truth
     def _link_pose(self, body: int, link: int) -> FloatArray:

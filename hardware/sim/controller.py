@@ -63,6 +63,13 @@ class SimRobot(EngineRobot):
         self._q_sent = self._q.copy()
         self._wrench_offset = np.zeros(6)
         self._wrench_raw = np.zeros(6)  # biased, noisy, un-zeroed (TCP frame)
+        self.reading_filter: Callable[[FloatArray, float], FloatArray] | None = None
+        """Turns the measured F/T reading (biased, TCP frame, (6,) N and N m) at a time (s) into
+        the reported one, which the force guard of guarded moves also sees (a sensor fault), or
+        None. The protective stop always acts on the physical wrench."""
+        self.peak_force_n = 0.0
+        """Largest physical |F| at the TCP (zeroed reading, no sensor fault) seen by the
+        protective-stop check at any physics step, N."""
         self.time_s = 0.0
 
     def _read_joints(self) -> tuple[FloatArray, FloatArray]:
@@ -87,6 +94,8 @@ class SimRobot(EngineRobot):
         q_k = self._q_sent
         frozen = self.engine.status is MotionStatus.PROTECTIVE_STOP
         k = 0
+        peak2 = self.peak_force_n ** 2
+        reading = self.reading_filter
         while k < n_substeps:
             k_end = min(n_substeps, k + CONTROLLER_STEPS)
             n = k_end - k
@@ -117,11 +126,17 @@ class SimRobot(EngineRobot):
                     continue
                 w = self.tool.wrench_tcp() - self._wrench_offset
                 f2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+                if f2 > peak2:
+                    peak2 = f2
                 if f2 > f_lim2 or w[3] * w[3] + w[4] * w[4] + w[5] * w[5] > m_lim2:
                     self.engine.protective_stop(lim.wrench_violation(self._limits, w) or "F/T limit")
                     self.engine.hold_at(q_k)
                     frozen = held = True
-                elif f2 > g2 and not held:
+                    continue
+                if reading is not None:  # a faulty sensor misleads the guard, not the safety stop
+                    wg = reading(w + self._wrench_offset, t0 + (k + j) * self.dt) - self._wrench_offset
+                    f2 = wg[0] * wg[0] + wg[1] * wg[1] + wg[2] * wg[2]
+                if f2 > g2 and not held:
                     # the engine brakes along the path from here, from the next controller cycle on
                     self.engine.guard_stop(t0 + (k + j) * self.dt, math.sqrt(f2), guard or 0.0)
                     self.engine.hold_at(q_k)
@@ -137,6 +152,9 @@ class SimRobot(EngineRobot):
         noise[:3] *= self._noise_std[0]
         noise[3:] *= self._noise_std[1]
         self._wrench_raw = self.tool.wrench_tcp() + noise
+        if self.reading_filter is not None:
+            self._wrench_raw = self.reading_filter(self._wrench_raw, self.time_s)
+        self.peak_force_n = math.sqrt(peak2)
 
     # ------------------------------------------------------------------ Robot API
     def state(self) -> RobotState:

@@ -223,7 +223,19 @@ class CoverDetent:
         self.client, self.body, self.joint = client, body, joint
         self.torque_nm, self.toggle_rad, self.open_rad = torque_nm, toggle_rad, open_rad
         self._target: float | None = None
+        self._locked = False
         self.update()
+
+    def lock(self, torque_nm: float) -> None:
+        """Jam the hinge where it is: hold it with up to ``torque_nm`` (a fault)."""
+        self._locked = True
+        p.setJointMotorControl2(self.body, self.joint, p.POSITION_CONTROL, targetPosition=self.angle_rad(),
+                                force=torque_nm, positionGain=1.0, velocityGain=1.0, physicsClientId=self.client)
+
+    def release(self) -> None:
+        """End a :meth:`lock`: the detent acts again from the next :meth:`update`."""
+        self._locked = False
+        self._target = None
 
     def angle_rad(self) -> float:
         """Current cover angle, rad (0 closed)."""
@@ -231,6 +243,8 @@ class CoverDetent:
 
     def update(self) -> None:
         """Aim the detent motor at the closed or the open stop, whichever side we are on."""
+        if self._locked:
+            return
         target = 0.0 if self.angle_rad() < self.toggle_rad else self.open_rad
         if target != self._target:
             p.setJointMotorControl2(self.body, self.joint, p.POSITION_CONTROL,

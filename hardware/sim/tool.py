@@ -116,6 +116,9 @@ class CompliantTool:
                                     forces=[0.0] * 5, physicsClientId=client)
         self.filtered_sensor = np.zeros(6)
         self.mount_q = np.zeros(5)
+        self.rest_q = np.zeros(5)
+        """Rest position of the mount springs (x, y m; z m; rx, ry rad): zero, unless the plug
+        slipped in the gripper (a fault of :mod:`hardware.sim.faults`)."""
         self._primed = False
 
     def substep(self) -> None:
@@ -125,7 +128,7 @@ class CompliantTool:
         q = np.array([s[0] for s in states[:5]])
         qd = np.array([s[1] for s in states[:5]])
         self.mount_q = q
-        tau = -(self.stiffness * q + self.damping * qd)
+        tau = -(self.stiffness * (q - self.rest_q) + self.damping * qd)
         p.setJointMotorControlArray(self.robot, self.mount_ids, p.TORQUE_CONTROL,
                                     forces=tau.tolist(), physicsClientId=self.client)
         # reaction = load the flange side exerts on the tool; the sensor reports the load on

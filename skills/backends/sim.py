@@ -75,7 +75,7 @@ class SimBackend:
         self.last_physics_ns = self.cell.physics_ns - before
 
     def fault(self) -> str | None:
-        return self.robot.state().fault
+        return self.robot.state().fault or self.cell.faults.sensor_fault(self.cell.time_s)
 
     def safe_stop(self) -> None:
         if not self._closed:
@@ -143,9 +143,11 @@ class SimBackend:
             "final_tip_depth_mm": round(float(tcp_in_port[2, 3]) * 1000, 2),
             "peak_force_n": round(self._peak_force_n, 2),
             "peak_lateral_force_n": round(self._peak_lateral_n, 2),
+            "peak_true_force_n": round(self.robot.peak_force_n, 2),
             "true_port_m": [round(float(v), 4) for v in port_t],
             **{f"{k}_estimate_error_mm": round(v[0], 3) for k, v in self.estimate_errors.items()},
             **{f"{k}_estimate_error_deg": round(v[1], 3) for k, v in self.estimate_errors.items()},
+            **({"faults": "; ".join(self.cell.faults.events)} if self.cell.faults.windows else {}),
         }
 
     def close(self) -> None:
