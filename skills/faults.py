@@ -140,6 +140,7 @@ class PlugSlippedParams(WindowParams):
     start_s: float = Field(12.0, ge=0, le=FOREVER_S, description="when, s (default: as the plug aligns)")
     offset_m: tuple[float, float] = Field((0.006, 0.0), description="slip in TCP x-y, m (6 mm: beyond what "
                                           "the insertion corrects)")
+    ramp_s: float = Field(0.5, gt=0, le=60, description="time the slip takes, s")
 
 
 class PlugSlipped(_CellFault):
@@ -148,7 +149,7 @@ class PlugSlipped(_CellFault):
     params_model = PlugSlippedParams
 
     def values(self, params: Any) -> dict[str, Any]:
-        return {"offset_m": params.offset_m}
+        return {"offset_m": params.offset_m, "ramp_s": params.ramp_s}
 
 
 # ---------------------------------------------------------------------- skill faults

@@ -268,7 +268,8 @@ class ChargingCell:
         self.scenario = dataclasses.replace(self.scenario, port2base=moved)
 
     def _slip(self, offset_m: FloatArray | None) -> None:
-        """Shift the plug in the gripper by ``offset_m`` (2,) in TCP x-y (None: back in place)."""
+        """Shift the plug in the gripper to ``offset_m`` (2,) in TCP x-y (None: back in place); the
+        fault ramps it over its ``ramp_s`` so that the mount springs follow without a jolt."""
         rest = np.zeros(5)
         if offset_m is not None:
             rest[:2] = offset_m[:2]

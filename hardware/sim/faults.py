@@ -10,8 +10,8 @@ simulated time (``duration_s = inf``: until the end of the run):
 - F/T spike: a force of ``force_n`` along TCP z is added to the reading (electrical noise);
 - cover jammed: the hinge is held shut by ``torque_nm`` (a frozen or broken mechanism);
 - port moved: the port (with its cover) is moved by ``offset_m`` in base (the car moved);
-- plug slipped: the plug shifts in the gripper by ``offset_m`` in the TCP x-y plane (the mount's
-  spring rest position moves; the kinematics do not know).
+- plug slipped: the plug creeps in the gripper to ``offset_m`` in the TCP x-y plane over
+  ``ramp_s`` (the mount's spring rest position moves; the kinematics do not know).
 
 Sensor faults change what the robot *reports* (``state().wrench_tcp``); the controller's own
 protective stop keeps acting on the physical wrench (a UR's safety system does not read the
@@ -91,6 +91,9 @@ class CellFaults:
     def update(self, time_s: float) -> None:
         """Open and close windows at ``time_s`` (s), acting on the world where needed."""
         for w in self.windows:
+            if w.kind == "plug_slipped" and w.opened and not w.closed:  # a creep, not a jump
+                ramp = min(1.0, (time_s - w.start_s) / max(float(w.values.get("ramp_s", 0.5)), 1e-3))
+                self._actions["slip"](ramp * np.asarray(w.values["offset_m"], float))
             if not w.opened and w.active(time_s):
                 w.opened = True
                 self.events.append(f"{w.kind} from {time_s:.2f} s")
@@ -107,8 +110,8 @@ class CellFaults:
             self._actions["jam"](float(w.values.get("torque_nm", 50.0)) if on else None)
         elif w.kind == "port_moved" and on:  # the car does not come back
             self._actions["move_port"](np.asarray(w.values["offset_m"], float))
-        elif w.kind == "plug_slipped":
-            self._actions["slip"](np.asarray(w.values["offset_m"], float) if on else None)
+        elif w.kind == "plug_slipped" and not on:
+            self._actions["slip"](None)
         elif w.kind == "ft_stuck" and not on:
             self._stuck = None
 
