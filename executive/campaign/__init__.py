@@ -1,0 +1,1 @@
+"""Campaigns of trials: planning (seeds, randomized values, faults), the worker, results folders."""
