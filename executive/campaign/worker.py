@@ -4,6 +4,7 @@ forwards Ctrl-C through two events (preempt, then hard stop)."""
 
 from __future__ import annotations
 
+import os
 import signal
 import threading
 import time
@@ -95,4 +96,5 @@ def run_trial(mission_path: str, overrides: list[str | tuple[str, str]], trial: 
             "failure": result.failure if result.exit_code else "", "sim_time_s": round(result.sim_time_s, 3),
             "wall_time_s": round(time.time() - t_wall, 3), "run_wall_s": round(run_wall_s, 3),
             "cpu_time_s": round(time.process_time() - t_cpu, 3),
-            "force_limit_n": float(mission.spec.limits.max_force_n), **figures}
+            "force_limit_n": float(mission.spec.limits.max_force_n), "started_at": round(t_wall, 3),
+            "ended_at": round(time.time(), 3), "worker_pid": os.getpid(), **figures}
