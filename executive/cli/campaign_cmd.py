@@ -43,8 +43,8 @@ class CampaignCommand:
                    "  chargehand campaign missions/ev_charging.yaml --seeds 0:20\n"
                    "  chargehand campaign missions/ev_charging.yaml --seeds 0:200 --jobs 2 --json > c.json\n"
                    "  chargehand campaign missions/ev_charging.yaml --seeds 3,17 --rrd-dir runs/campaign\n"
-                   "  chargehand campaign missions/ev_charging.yaml --seeds 0:50 -o runs/c1 \\\n"
-                   "      --randomize open_cover.touch.params.force_threshold_n=4:7\n"
+                   "  chargehand campaign missions/ev_charging.yaml --seeds 0:50 -o runs/c1 "
+                   "--randomize open_cover.touch.params.force_threshold_n=4:7\n"
                    "  chargehand campaign missions/ev_charging.yaml --seeds 0:3 --faults camera_blackout,cover_jammed")
 
     def configure(self, parser: argparse.ArgumentParser) -> None:
