@@ -22,14 +22,15 @@ import numpy as np
 import pybullet as p
 
 from hardware.errors import HardwareError, HardwareFault
-from hardware.interface import CameraFrame, MotionStatus, SafetyLimits
+from hardware.interface import CameraFrame, CameraIntrinsics, MotionStatus, SafetyLimits
 from hardware.kinematics import Ur5Kinematics
 from hardware.sim import camera as cam
 from hardware.sim.config import CellConfig
 from hardware.sim.controller import SimRobot
 from hardware.sim.faults import CellFaults
+from hardware.sim.field import FieldEffects
 from hardware.sim.port import CoverDetent, tag2cover_closed
-from hardware.sim.randomize import Scenario, make_scenario
+from hardware.sim.randomize import Scenario, make_scenario, port2base_from
 from hardware.sim.scene import ARM_JOINTS, build_scene
 from hardware.sim.tool import MOUNT_JOINTS, CompliantTool, tcp2flange_nominal
 from hardware.transforms import FloatArray, invert, pos_quat_from_pose, pose_from_pos_quat, translation
@@ -95,6 +96,13 @@ class ChargingCell:
         self.limits = limits or SafetyLimits()
         cfg = self.config
         self.scenario: Scenario = make_scenario(cfg, seed)
+        self.intrinsics = cam.intrinsics_from_settings(cfg.camera)
+        self.field = FieldEffects(cfg.field, seed, (cfg.camera.width_px, cfg.camera.height_px),
+                                  self.intrinsics.camera_matrix)
+        if cfg.field.any_on:
+            self.scenario = self._field_scenario(self.scenario)
+            self.intrinsics = CameraIntrinsics(self.intrinsics.width_px, self.intrinsics.height_px,
+                                               self.intrinsics.camera_matrix, self.field.dist.copy())
         ft_rng, cam_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
         self._cam_rng = cam_rng
         self.scene = build_scene(cfg, self.scenario)
@@ -108,7 +116,6 @@ class ChargingCell:
         self.detent = CoverDetent(sc.client, sc.port, sc.hinge_id, self.scenario.detent_torque_nm,
                                   math.radians(cfg.cover.toggle_deg),
                                   math.radians(cfg.cover.open_deg))
-        self.intrinsics = cam.intrinsics_from_settings(cfg.camera)
         self.robot = SimRobot(
             sc.client, sc.robot, sc.arm_ids, self.tool, self.kinematics, self.limits,
             self.physics_dt_s, (self.scenario.ft_noise_force_std_n,
@@ -120,6 +127,8 @@ class ChargingCell:
         self.faults = CellFaults({"occlude": self._occlude, "jam": self._jam, "move_port": self._move_port,
                                   "slip": self._slip})
         """Fault switches (:mod:`hardware.sim.faults`); none scheduled by default."""
+        if np.any(self.field.drift_n_per_s):
+            self.robot.reading_filter = self._reading
         self.physics_ns = 0
         """Wall time spent in PyBullet's ``stepSimulation`` so far, ns."""
         # settle gravity sag of the mount and the joint motors, then restart the clock at 0
@@ -180,7 +189,7 @@ class ChargingCell:
         self.robot.control_tick(n_int, self._physics_step, self.detent.update)
         self._steps += n_int
         if self.faults.windows:
-            self.robot.reading_filter = self.faults.wrench
+            self.robot.reading_filter = self._reading
             self.faults.update(self.time_s)
 
     def run_until_settled(self, timeout_s: float = 30.0, dt_s: float = 0.008) -> MotionStatus:
@@ -223,6 +232,40 @@ class ChargingCell:
                             physicsClientId=sc.client)
         return pose_from_pos_quat(st[4], st[5])
 
+    def _reading(self, measured: FloatArray, time_s: float) -> FloatArray:
+        """The F/T reading the robot reports: field drift, then any sensor fault."""
+        out = self.field.wrench(measured, time_s)
+        return self.faults.wrench(out, time_s) if self.faults.windows else out
+
+    def _field_scenario(self, sc: Scenario) -> Scenario:
+        """The scenario with the field's hand-eye error and port placement (module
+        :mod:`hardware.sim.field`)."""
+        from scipy.spatial.transform import Rotation
+
+        f, fs, rz = self.field, self.config.field, self.config.randomization
+        delta = np.eye(4)
+        delta[:3, :3] = Rotation.from_rotvec(f.hand_eye_rotvec_rad).as_matrix()
+        delta[:3, 3] = f.hand_eye_position_m
+        port2base = sc.port2base
+        if fs.value("port_position_m") > (rz.port_position_m if rz.enabled else 0.0):
+            pt, o = self.config.port, f.port_offsets
+            port2base = port2base_from(tuple(np.asarray(pt.position_m) + o[:3] * fs.value("port_position_m")),
+                                       pt.yaw_deg + o[3] * fs.value("port_orientation_deg"),
+                                       pt.tilt_deg + o[5] * fs.value("cover_tilt_deg"),
+                                       pt.roll_deg + o[4] * fs.value("port_orientation_deg"))
+        return dataclasses.replace(sc, camera2flange=sc.camera2flange @ delta, port2base=port2base)
+
+    def _image_speed_pxps(self) -> tuple[float, float]:
+        """Image motion at the centre from the camera's twist, (u, v) px/s (translation seen at
+        the field's ``blur_depth_m``)."""
+        state = self.robot.state()
+        rot = self.camera2base_true()[:3, :3].T
+        v = rot @ state.tcp_twist_base[:3]
+        w = rot @ state.tcp_twist_base[3:]
+        k = self.intrinsics.camera_matrix
+        depth = self.config.field.blur_depth_m
+        return (float(k[0, 0] * (v[0] / depth + w[1])), float(k[1, 1] * (v[1] / depth - w[0])))
+
     def render(self, noise: bool = True) -> np.ndarray:
         """Render the wrist camera now (RGB (H, W, 3) uint8); costs wall time only."""
         c = self.config.camera
@@ -230,6 +273,8 @@ class ChargingCell:
         img = cam.render_rgb(self.scene.client, self.intrinsics, self.camera2base_true(),
                              c.near_m, c.far_m, c.light_direction,
                              (s.light_ambient, s.light_diffuse, s.light_specular))
+        if self.config.field.any_on:
+            img = self.field.image(img, self._image_speed_pxps())
         return cam.add_noise(img, s.camera_noise_std_dn, self._cam_rng) if noise else img
 
     def capture(self) -> CameraFrame:

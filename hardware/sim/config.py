@@ -13,6 +13,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from hardware.sim.field import FieldSettings
 from hardware.sim.pih.config import PegInHoleSettings
 
 Vec3 = tuple[float, float, float]
@@ -230,6 +231,8 @@ class CellConfig(_Model):
     randomization: RandomizationSettings = Field(
         RandomizationSettings(), description="seeded scene randomization"
     )
+    field: FieldSettings = Field(FieldSettings(), description="field conditions: lens distortion, blur, exposure, "
+                                 "F/T drift, hand-eye error, wide port placement (off by default; preset: field)")
     layout: Literal["charging_port", "peg_in_hole"] = Field(
         "charging_port", description="which cell to build: the EV charging port, or the peg-in-hole "
         "table (its own section peg_in_hole; physics and ft apply to both; docs/peg_in_hole.md)"
