@@ -14,6 +14,7 @@ loop acts on them at the next tick. ``step()`` single-steps (also while paused).
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -29,7 +30,7 @@ from executive.cycle import CycleMeter
 from executive.ending import Ending, RunClosing
 from executive.errors import RunError
 from executive.load import CheckedMission
-from executive.observers.base import RunInfo, RunResult
+from executive.observers.base import RunInfo, RunResult, failure_outcomes
 from executive.session import ChartSession
 from executive.skill import Done
 from executive.telemetry import Record
@@ -110,6 +111,11 @@ class Runner:
             raise RunError("the run has already started")
         self._started = True
         self.wall_t0 = time.time()
+        preload_skills(self.mission.root)
+        # what loading allocated stays out of the collector's reach while the loop runs: the
+        # longest collection pause drops about 3x (tests/benchmarks/bench_gc.py); undone at the end
+        gc.collect()
+        gc.freeze()
         self.bus.run_start(_run_info(self))
         for record in self.backend.static_telemetry():
             self.bus.record(record, 0, 0.0)
@@ -286,11 +292,26 @@ class Runner:
         summary = closing.summary()
         summary.update(self.meter.summary())
         summary["observer_drops"] = self.bus.dropped
+        for name, cpu_s in self.bus.cpu_s().items():
+            summary[f"observer_cpu_s.{name}"] = cpu_s
         self.result = self.ending.result(outcome, reason, fault, safety, self.skills.refusals,
                                          self.clock.ticks, now, time.time() - self.wall_t0,
                                          self.visits.done, summary)
         self.bus.run_end(self.result)
         self.bus.close()
+        gc.unfreeze()
+
+
+def preload_skills(root: StateNode) -> None:
+    """Each skill state's :meth:`~executive.skill.Skill.preload`, before anything moves. Blocks.
+    Raises RunError naming the state when one cannot load what it needs."""
+    for node in root.walk():
+        if isinstance(node, SkillNode) and node.skill_cls is not None and node.params is not None:
+            try:
+                node.skill_cls.preload(node.params)
+            except Exception as exc:
+                raise RunError(f"state '{node.path_str}': skill '{node.skill_cls.name}' could not load "
+                               f"what it needs: {type(exc).__name__}: {exc}") from exc
 
 
 def _run_info(runner: Runner) -> RunInfo:
@@ -302,7 +323,8 @@ def _run_info(runner: Runner) -> RunInfo:
                    tuple(compiled.lane_labels()), tuple(regions), runner.wall_t0, overrides=mission.overrides,
                    mission_sha256=mission.text_sha256,
                    backend_settings=settings.model_dump(mode="json") if settings is not None else {},
-                   paced=runner.paced, time_budget_s=runner.time_budget_s, **runner.info)
+                   paced=runner.paced, time_budget_s=runner.time_budget_s,
+                   **{"failure_outcomes": failure_outcomes(mission.root), **runner.info})
 
 
 def _short(value: Any) -> str:

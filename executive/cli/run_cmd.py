@@ -135,7 +135,8 @@ class RunCommand:
         try:
             apply_faults(faults, FaultRun(backend, name, mission, args.seed))
             runner = Runner(mission, backend, seed=args.seed, observers=observers, backend_name=name,
-                            info={"version": chargehand_version()}, paced=True if args.realtime else None,
+                            info={"version": chargehand_version()},
+                            paced=True if args.realtime else None,
                             time_budget_s=args.time_budget_s)
             result: RunResult
             if interrupts.interrupted:
