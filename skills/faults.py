@@ -122,6 +122,21 @@ class CoverJammed(_CellFault):
         return {"torque_nm": params.torque_nm}
 
 
+class CoverFlopsParams(WindowParams):
+    start_s: float = Field(11.8, ge=0, le=FOREVER_S, description="when the stop breaks, s (default: just "
+                           "after the cover was opened)")
+    torque_nm: float = Field(0.3, gt=0, le=100, description="the spring pulling the cover shut, N m")
+
+
+class CoverFlops(_CellFault):
+    name = "cover_flops"
+    description = "the cover's open stop breaks and it swings shut in front of the socket: the insertion fails"
+    params_model = CoverFlopsParams
+
+    def values(self, params: Any) -> dict[str, Any]:
+        return {"torque_nm": params.torque_nm}
+
+
 class PortMovedParams(WindowParams):
     offset_m: tuple[float, float, float] = Field((0.0, 0.2, 0.0), description="move in base, m (default 0.2 m "
                                                  "sideways: far beyond the +-10 mm the mission searches)")

@@ -124,8 +124,8 @@ class ChargingCell:
         self._steps = 0
         self._closed = False
         self._occluder: int | None = None
-        self.faults = CellFaults({"occlude": self._occlude, "jam": self._jam, "move_port": self._move_port,
-                                  "slip": self._slip})
+        self.faults = CellFaults({"occlude": self._occlude, "jam": self._jam, "flop": self._flop,
+                                  "move_port": self._move_port, "slip": self._slip})
         """Fault switches (:mod:`hardware.sim.faults`); none scheduled by default."""
         if np.any(self.field.drift_n_per_s):
             self.robot.reading_filter = self._reading
@@ -303,6 +303,13 @@ class ChargingCell:
             self.detent.release()
             return
         self.detent.lock(torque_nm)
+
+    def _flop(self, torque_nm: float | None) -> None:
+        """Break the cover's open stop: a spring of ``torque_nm`` pulls it shut (None: mended)."""
+        if torque_nm is None:
+            self.detent.release()
+            return
+        self.detent.break_hinge(torque_nm)
 
     def _move_port(self, offset_m: FloatArray) -> None:
         """Move the port body by ``offset_m`` (3,) in base; the truth follows."""

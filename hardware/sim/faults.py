@@ -9,6 +9,7 @@ simulated time (``duration_s = inf``: until the end of the run):
 - F/T stuck: the reading freezes at its value when the window opens;
 - F/T spike: a force of ``force_n`` along TCP z is added to the reading (electrical noise);
 - cover jammed: the hinge is held shut by ``torque_nm`` (a frozen or broken mechanism);
+- cover flops: the hinge's open stop breaks: a spring of ``torque_nm`` pulls the cover shut;
 - port moved: the port (with its cover) is moved by ``offset_m`` in base (the car moved);
 - plug slipped: the plug creeps in the gripper to ``offset_m`` in the TCP x-y plane over
   ``ramp_s`` (the mount's spring rest position moves; the kinematics do not know).
@@ -49,7 +50,7 @@ class Window:
 
 
 KINDS = ("camera_blackout", "tag_occluded", "ft_dropout", "ft_stuck", "ft_spike", "cover_jammed",
-         "port_moved", "plug_slipped")
+         "cover_flops", "port_moved", "plug_slipped")
 """Every switch :class:`CellFaults` knows."""
 
 
@@ -59,7 +60,7 @@ class CellFaults:
 
     Args:
         actions: callbacks the cell provides for the switches that change the world:
-            ``occlude(on)``, ``jam(torque_nm or None)``, ``move_port(offset_m (3,))``,
+            ``occlude(on)``, ``jam(torque_nm or None)``, ``flop(torque_nm or None)``, ``move_port(offset_m (3,))``,
             ``slip(offset_m (2,) or None)``.
     """
 
@@ -108,6 +109,8 @@ class CellFaults:
             self._actions["occlude"](on)
         elif w.kind == "cover_jammed":
             self._actions["jam"](float(w.values.get("torque_nm", 50.0)) if on else None)
+        elif w.kind == "cover_flops":
+            self._actions["flop"](float(w.values.get("torque_nm", 0.3)) if on else None)
         elif w.kind == "port_moved" and on:  # the car does not come back
             self._actions["move_port"](np.asarray(w.values["offset_m"], float))
         elif w.kind == "plug_slipped" and not on:

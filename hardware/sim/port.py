@@ -232,6 +232,13 @@ class CoverDetent:
         p.setJointMotorControl2(self.body, self.joint, p.POSITION_CONTROL, targetPosition=self.angle_rad(),
                                 force=torque_nm, positionGain=1.0, velocityGain=1.0, physicsClientId=self.client)
 
+    def break_hinge(self, torque_nm: float) -> None:
+        """The open stop breaks (a fault): the hinge spring pulls the cover shut with up to
+        ``torque_nm`` whatever its angle."""
+        self._locked = True
+        p.setJointMotorControl2(self.body, self.joint, p.POSITION_CONTROL, targetPosition=0.0, force=torque_nm,
+                                positionGain=0.2, velocityGain=1.0, physicsClientId=self.client)
+
     def release(self) -> None:
         """End a :meth:`lock`: the detent acts again from the next :meth:`update`."""
         self._locked = False

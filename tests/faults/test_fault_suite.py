@@ -37,6 +37,7 @@ FAST = {
 SLOW = {
     "ft_spike": ("insert/plug_in/push force_limit", 1),
     "cover_jammed": ("open_cover/slide cover_stuck", 1),
+    "cover_flops": ("insert/plug_in/push jammed", 1),
     "plug_slipped": ("insert/plug_in/push jammed", 1),
 }
 
