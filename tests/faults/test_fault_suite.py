@@ -6,8 +6,9 @@ never a crash), the failing state and reason name the cause, the plug out of the
 end (``final_tip_depth_mm`` < 0, ground truth of the cell), the physical peak force under the
 mission's limit, the fault seen by the cell (``faults`` events) and a recording that verifies.
 
-The faults that hit early (perception, the touch, skill faults) run in ~15 s; the three that
-need the cover open or the insertion under way take ~25 s more and are marked slow.
+The faults that hit early (perception; the touch and skill faults) run in two campaigns of
+~10 s each; the four that need the cover open or the insertion under way take ~30 s more and
+are marked slow.
 """
 
 from __future__ import annotations
@@ -25,10 +26,12 @@ MISSION = "missions/ev_charging.yaml"
 pytestmark = pytest.mark.sim
 
 # fault label -> (the cause the failing state and reason must name, exit code)
-FAST = {
+PERCEPTION = {
     "camera_blackout": ("open_cover/locate not_found", 1),
     "tag_occluded": ("open_cover/locate not_found", 1),
     "port_moved": ("open_cover/locate not_found", 1),
+}
+FAST = {
     "ft_dropout": ("F/T sensor dropout", 4),
     "ft_stuck": ("open_cover/touch no_contact", 1),
     "skill_raises:state=open_cover.touch,after_s=0.5": ("open_cover/touch failed: InjectedFault", 1),
@@ -52,6 +55,11 @@ def _campaign(tmp: Path, faults: dict[str, tuple[str, int]]) -> tuple[dict[str, 
     with (out / "trials.csv").open(newline="") as f:
         rows = {r["fault"]: r for r in csv.DictReader(f)}
     return rows, report, out
+
+
+@pytest.fixture(scope="module")
+def perception(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, dict[str, Any]], dict[str, Any], Path]:
+    return _campaign(tmp_path_factory.mktemp("perception"), PERCEPTION)
 
 
 @pytest.fixture(scope="module")
@@ -84,6 +92,12 @@ def _check(label: str, expected: tuple[str, int], rows: dict[str, dict[str, Any]
     assert verified.returncode == 0, verified.stdout + verified.stderr
 
 
+@pytest.mark.parametrize("label", list(PERCEPTION))
+def test_perception_fault_ends_safe(label: str, perception: tuple[dict[str, dict[str, Any]], dict[str, Any], Path]
+                                    ) -> None:
+    _check(label, PERCEPTION[label], *perception)
+
+
 @pytest.mark.parametrize("label", list(FAST))
 def test_fault_ends_safe(label: str, fast: tuple[dict[str, dict[str, Any]], dict[str, Any], Path]) -> None:
     _check(label, FAST[label], *fast)
@@ -100,7 +114,7 @@ def test_every_installed_fault_is_in_the_suite() -> None:
 
     registry = load_faults()
     assert not registry.broken
-    assert set(registry.entries) == {label.split(":")[0] for label in (*FAST, *SLOW)}
+    assert set(registry.entries) == {label.split(":")[0] for label in (*PERCEPTION, *FAST, *SLOW)}
 
 
 def test_run_with_a_fault_exits_1_and_records(tmp_path: Path) -> None:
