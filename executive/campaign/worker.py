@@ -54,7 +54,7 @@ def run_trial(mission_path: str, overrides: list[str | tuple[str, str]], trial: 
     """Run ``trial`` once (in a worker process, or in-process from a test) and return its row:
     seed, fault, drawn values, outcome, exit code, failing state and reason, times and the
     backend's summary figures. Blocks for the run (seconds to minutes)."""
-    from executive.cli.fault_args import load_with_faults
+    from executive.fault_load import load_with_faults
 
     if _STOP is not None and _STOP[0].is_set():
         return not_run(trial, "interrupted")

@@ -24,10 +24,11 @@ from executive.campaign.results import ResultsDir, is_safe, summarize, wilson_in
 from executive.campaign.trials import MAX_SEED, MAX_SEEDS, Trial, parse_randomize, parse_seeds, plan
 from executive.campaign.worker import init_worker, not_run, run_trial
 from executive.cli.commands import add_override_args, overrides_of
-from executive.cli.fault_args import add_fault_args, load_with_faults
+from executive.cli.fault_args import add_fault_args
 from executive.cli.interrupts import INTERRUPTS
 from executive.errors import ChargehandError
 from executive.exitcodes import ExitCode
+from executive.fault_load import load_with_faults
 from executive.faults import parse_faults
 from executive.load import load_mission
 from executive.registry import load_backends, load_skills

@@ -18,10 +18,11 @@ from pathlib import Path
 from typing import Any
 
 from executive.cli.commands import add_override_args, overrides_of
-from executive.cli.fault_args import add_fault_args, load_with_faults
+from executive.cli.fault_args import add_fault_args
 from executive.cli.interrupts import INTERRUPTS, Interrupts
 from executive.errors import ChargehandError
 from executive.exitcodes import ExitCode
+from executive.fault_load import load_with_faults
 from executive.faults import FaultRun, ResolvedFault, apply_faults
 from executive.load import CheckedMission
 from executive.observers.base import RunResult
