@@ -9,8 +9,8 @@ the collector's reach); and freeze plus a 10x higher generation-0 threshold. For
 collections by generation, their total and longest pause (measured with ``gc.callbacks``), and
 the runner's own cycle p50/p99 (physics excluded). Printed as ratios against the default run.
 
-Run: ``python tests/benchmarks/bench_gc.py [--quick]``; ``--quick`` stops the mission after
-its first 4 s of simulated time.
+Run: ``python tests/benchmarks/bench_gc.py [--quick]``; ``--quick`` compares the default with
+the freeze only, over the mission's first 2 s of simulated time.
 """
 
 from __future__ import annotations
@@ -68,8 +68,8 @@ def _run(mode: str, budget_s: float) -> dict:
 
 
 def main(quick: bool = False) -> list[tuple[str, str, str]]:
-    budget = 4.0 if quick else 0.0
-    results = {mode: _run(mode, budget) for mode in MODES}
+    budget = 2.0 if quick else 0.0
+    results = {mode: _run(mode, budget) for mode in (MODES[:2] if quick else MODES)}
     base = results["default"]
     rows = []
     for mode, r in results.items():

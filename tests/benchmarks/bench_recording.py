@@ -13,7 +13,7 @@ machines are noisy, so runs with and without the recording are interleaved and m
    p99 <= 1 ms, at most 0.1% of deadlines missed.
 
 Run: ``python tests/benchmarks/bench_recording.py [--quick]`` (or ``make bench``). ``--quick``
-(the test suite's mode): one pair of runs for (1) and a 2 s budget for each run of (2).
+(the test suite's mode): the mock mission, one pair of runs for (1) and a 2 s budget for each run of (2).
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent / "chargehand"
 MISSION = "missions/ev_charging.yaml"
+QUICK_MISSION = "missions/mock_demo.yaml"  # the same code paths in seconds (the suite's mode)
 SEED = "123"
 CYCLE = re.compile(r"control cycle: p50 (\d+) us, p99 (\d+) us, max (\d+) us over (\d+) cycles; (\d+) deadline misses")
 
@@ -102,6 +103,9 @@ def cycles(budget_s: float, tmp: Path) -> list[tuple[str, str, str]]:
 
 
 def main(quick: bool = False) -> list[tuple[str, str, str]]:
+    global MISSION
+    if quick:
+        MISSION = QUICK_MISSION
     with tempfile.TemporaryDirectory() as tmp:
         rows = overhead(1 if quick else 5, Path(tmp))
         rows += cycles(2.0 if quick else 60.0, Path(tmp))
