@@ -8,6 +8,8 @@ TEST_STAMP := $(VENV)/.installed-test
 DEMO_MISSION ?= missions/ev_charging.yaml
 # the suite runs on every core (pytest-xdist); PYTEST_ARGS adds options, e.g. PYTEST_ARGS="-k signals"
 PYTEST_ARGS ?=
+# twice the cores: many tests wait on subprocesses, sockets or the wall clock, so 2 per core keep the CPUs busy
+PYTEST_WORKERS ?= $(shell echo $$(( 2 * $$(nproc 2>/dev/null || echo 1) )))
 
 .PHONY: demo test bench install clean
 
@@ -34,7 +36,7 @@ demo: $(RUN_STAMP)
 # 125/500 Hz deadlines) one at a time, on a machine the first pass no longer loads; pytest's
 # exit code 5 (nothing selected, e.g. with PYTEST_ARGS="-k ...") counts as a pass
 test: $(TEST_STAMP)
-	@$(PY) -m pytest -q -n auto --dist loadgroup --durations=20 -m "not realtime" tests $(PYTEST_ARGS); a=$$?; \
+	@$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=20 -m "not realtime" tests $(PYTEST_ARGS); a=$$?; \
 	$(PY) -m pytest -q -m realtime tests $(PYTEST_ARGS); b=$$?; \
 	[ $$a -eq 5 ] && a=0; [ $$b -eq 5 ] && b=0; \
 	if [ $$a -ne 0 ] || [ $$b -ne 0 ]; then echo "make test: failed (parallel pass exit $$a, wall-clock pass exit $$b)"; exit 1; fi
