@@ -137,7 +137,7 @@ def test_run_with_a_fault_exits_1_and_records(tmp_path: Path) -> None:
     ("start_s=3", "before any name"),
 ])
 def test_bad_faults_are_refused_naming_the_fault(faults: str, message: str) -> None:
-    from executive.cli.fault_args import load_with_faults
+    from executive.fault_load import load_with_faults
     from executive.errors import ChargehandError
 
     with pytest.raises(ChargehandError) as info:  # MissionError is one too (exit 2 either way)

@@ -30,7 +30,7 @@ _PROBE = textwrap.dedent("""
     resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
     out = []
     for doc in json.load(open(sys.argv[1])):
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # CPU time: what the loader costs, whatever else the machine runs
         try:
             if doc["kind"] == "file":
                 parse_yaml(doc["text"], "hostile.yaml")
@@ -39,7 +39,7 @@ _PROBE = textwrap.dedent("""
             result, message = "ok", ""
         except MissionError as exc:
             result, message = "error", str(exc)
-        out.append({"result": result, "message": message, "time_s": time.perf_counter() - t0})
+        out.append({"result": result, "message": message, "time_s": time.process_time() - t0})
     print(json.dumps(out))
 """)
 MEMORY_CAP_BYTES = 2 << 30  # 2 GiB of address space: numpy and libyaml fit, an expanded alias bomb does not

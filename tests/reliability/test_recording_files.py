@@ -18,7 +18,10 @@ CHARGEHAND = str(BIN / "chargehand")
 
 def test_a_second_run_on_the_same_recording_is_refused_and_the_first_file_stays_whole(tmp_path: Path):
     rrd = tmp_path / "shared.rrd"
-    first = subprocess.Popen([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd), "--realtime"],
+    # the first run holds for a minute on the wall clock: it is still writing when the second
+    # one has started, however slow the machine; then it is interrupted (recovery path, exit 3)
+    first = subprocess.Popen([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd), "--realtime",
+                              "--set", "root.states.hold.params.duration_s=60"],
                              cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     assert first.stdout is not None
     for line in first.stdout:  # the first run is under way: its recording is open
@@ -26,11 +29,12 @@ def test_a_second_run_on_the_same_recording_is_refused_and_the_first_file_stays_
             break
     second = subprocess.run([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd)], cwd=REPO,
                             capture_output=True, text=True, timeout=300)
+    first.send_signal(signal.SIGINT)
     out, _ = first.communicate(timeout=300)
     assert second.returncode == 2, second.stdout + second.stderr
     assert f"another run (pid {first.pid}) is writing this recording" in second.stderr
     assert "-> approach" not in second.stdout  # nothing moved
-    assert first.returncode == 0, out
+    assert first.returncode == 3, out
     assert rrd_verify(rrd).returncode == 0
     assert not (tmp_path / "shared.rrd.lock").exists()
 
