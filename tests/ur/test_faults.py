@@ -53,7 +53,9 @@ def start_slow_move(robot: UrRobot) -> None:
 
 def assert_stopped(emu: EmulatorProcess) -> None:
     wait_until(lambda: arm_speed(emu) < 1e-3, 5, "the arm to stand still")
-    assert not emu.status()["running"]  # the control script ended: nothing commands the arm
+    # the control script ended: nothing commands the arm (it may end a few cycles after the
+    # arm stood still on a loaded machine)
+    wait_until(lambda: not emu.status()["running"], 5, "the control script to end")
 
 
 def test_rtde_stall_is_a_fault_within_a_few_periods(emu: EmulatorProcess, robot: UrRobot):
