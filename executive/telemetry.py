@@ -131,6 +131,14 @@ class JointAngles:
     angles: Mapping[str, float]
 
 
+@dataclass(frozen=True, slots=True)
+class Clear:
+    """Nothing at ``path`` and below it from now on (e.g. the camera panel once perception has
+    ended, so that an old frame is never shown as current)."""
+
+    path: str
+
+
 Record = (Scalars | Transform | Points3D | LineStrip3D | Box3D | Image | Pinhole | Points2D
-          | LineStrips2D | Text | RobotModel | JointAngles)
+          | LineStrips2D | Text | RobotModel | JointAngles | Clear)
 """Any telemetry record."""

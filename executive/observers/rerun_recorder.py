@@ -33,10 +33,10 @@ from typing import Any
 
 import numpy as np
 import rerun as rr
-import rerun.blueprint as rrb
 
 from executive import telemetry as tm
 from executive.observers.base import Observer, RunInfo, RunResult, TransitionInfo
+from executive.observers.blueprint import FAILURE_PLOT, default_blueprint, series_lines
 from executive.observers.rrd_file import RrdClaim, incomplete
 
 log = logging.getLogger("chargehand.recording")
@@ -50,47 +50,13 @@ VIEW_HZ = 30.0
 reads a 500 Hz arm; the last one before the end is always written. Series (``Scalars``: the
 wrench, the gate, the cycle) keep every sample."""
 FAILURE_ENTITY = "executive/failure"
-FAILURE_PLOT = "plots/executive/failure"
+__all__ = ["FAILURE_ENTITY", "FAILURE_PLOT", "RerunRecorder", "default_blueprint", "read_rows"]
 #: Outcomes that are failures whatever the skill declares (``timeout``: a state's timeout_s ran
 #: out; ``time_budget``: the run's budget did).
 ALWAYS_FAILURES = frozenset({"failed", "fault", "timeout", "preempted", "time_budget"})
 #: Lane colours (RGBA) of the mission's outcomes; other states cycle through ``_LANE_COLORS``.
 OUTCOME_COLORS = {"succeeded": 0x2E7D32FF, "failed": 0xC62828FF, "fault": 0x7F0000FF, "preempted": 0xEF6C00FF}
 _LANE_COLORS = (0x5C6BC0FF, 0x26A69AFF, 0x8D6E63FF, 0x42A5F5FF, 0x78909CFF, 0xAB47BCFF)
-
-
-def default_blueprint() -> rrb.Blueprint:
-    """The 3D cell and the wrist camera on the left; the state lanes, time series (wrench,
-    insertion gate, perception, ground truth, control cycle; each marks a failure) and the
-    transition and failure log on the right. The time panel opens on ``sim_time``."""
-    eye = rrb.EyeControls3D(position=(-0.45, -0.9, 0.95), look_target=(0.55, 0.12, 0.42), eye_up=(0.0, 0.0, 1.0))
-    marker = f"/{FAILURE_PLOT}"
-    plots = rrb.Tabs(
-        rrb.TimeSeriesView(origin="plots", contents=["plots/force_n", "plots/torque_nm", marker], name="wrench"),
-        rrb.TimeSeriesView(origin="plots/insert", contents=["$origin/**", marker], name="insertion gate"),
-        rrb.TimeSeriesView(origin="plots/perception", contents=["$origin/**", marker], name="perception"),
-        rrb.TimeSeriesView(origin="plots/truth", contents=["$origin/**", marker], name="ground truth"),
-        rrb.TimeSeriesView(origin="plots/cycle", contents=["$origin/**", marker], name="control cycle"),
-        name="time series",
-    )
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(origin="world", name="cell", eye_controls=eye),
-                rrb.Spatial2DView(origin="camera/image", name="wrist camera"),
-                row_shares=[3, 2],
-            ),
-            rrb.Vertical(
-                rrb.StateTimelineView(origin="executive", name="states"),
-                plots,
-                rrb.TextLogView(origin="executive", name="transitions and log"),
-                row_shares=[2, 3, 2],
-            ),
-            column_shares=[3, 2],
-        ),
-        rrb.TimePanel(state="collapsed", timeline="sim_time"),
-        collapse_panels=True,
-    )
 
 
 def _any_values(fields: dict[str, Any]) -> rr.AnyValues:
@@ -347,7 +313,7 @@ class RerunRecorder(Observer):
         if isinstance(r, tm.Scalars):
             if r.names and r.path not in self._series:
                 self._series.add(r.path)
-                log(r.path, rr.SeriesLines(names=list(r.names)), static=True)
+                log(r.path, series_lines(r.path, tuple(r.names)), static=True)
             self._buffer(r.path, np.asarray(r.values, dtype=np.float64),
                          lambda rows: rr.Scalars.columns(scalars=np.array(rows)))
         elif isinstance(r, tm.Transform):
@@ -381,6 +347,8 @@ class RerunRecorder(Observer):
             self._log_urdf(r)
         elif isinstance(r, tm.JointAngles):
             self._log_joints(r)
+        elif isinstance(r, tm.Clear):
+            log(r.path, rr.Clear(recursive=True))
 
     def _log_urdf(self, r: tm.RobotModel) -> None:
         """Log the model's meshes under the parent of ``r.path`` with frames prefixed by the

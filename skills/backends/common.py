@@ -73,8 +73,8 @@ class RobotTelemetry:
     def records(self, tick: int, state: RobotState) -> Sequence[tm.Record]:
         w = state.wrench_tcp
         out: list[tm.Record] = [
-            tm.Scalars("plots/force_n", w[:3], ("Fx", "Fy", "Fz")),
-            tm.Scalars("plots/torque_nm", w[3:], ("Mx", "My", "Mz")),
+            tm.Scalars("plots/force_n", w[:3], ("Fx N", "Fy N", "Fz N")),
+            tm.Scalars("plots/torque_nm", w[3:], ("Mx N·m", "My N·m", "Mz N·m")),
         ]
         if tick % self.every == 0:
             out.append(tm.JointAngles(ROBOT_ENTITY, dict(zip(JOINT_NAMES, map(float, state.q_rad), strict=True))))

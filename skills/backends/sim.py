@@ -107,10 +107,10 @@ class SimBackend:
             cover = joints.pop("cover_hinge")
             out.append(tm.JointAngles("world/robot", {k: v for k, v in joints.items() if k in self._mount}))
             out.append(tm.JointAngles("world/port", {"cover_hinge": cover}))
-            out.append(tm.Scalars("plots/truth/cover_angle_deg", [truth.cover_angle_deg], ("cover",)))
+            out.append(tm.Scalars("plots/truth/cover_angle_deg", [truth.cover_angle_deg], ("true cover angle deg",)))
             out.append(tm.Scalars("plots/truth/insertion_mm", [truth.insertion_depth_m * 1000,
                                                                truth.lateral_offset_m * 1000],
-                                  ("depth", "lateral offset")))
+                                  ("true depth mm", "true lateral offset mm")))
             out.append(tm.Transform("world/truth/plug_tip", truth.tcp_true2base, axis_length_m=0.02))
         return out
 

@@ -192,9 +192,15 @@ class SvmInsert(Skill[InsertParams]):
         value = self._gate.decision(wrench) if in_contact else 1.0
         advance = (not in_contact or self._gate(wrench) == ADVANCE) and not axial_blocked
         features = wrench_features(wrench[None, :], self._normalizers)[0]
-        ctx.publish(tm.Scalars("plots/insert/features", features, ("X1 force", "X2 moment")))
-        ctx.publish(tm.Scalars("plots/insert/gate", [value, float(advance), -wrench[2], depth * 1000],
-                               ("svm decision value", "advance", "push N", "depth mm")))
+        # one unit per entity: the gate's unitless values, the push (N), the depths and lateral
+        # command (mm, socket frame: the commanded x, y are the align offset plus every correction)
+        ctx.publish(tm.Scalars("plots/insert/features", features, ("X1 force feature", "X2 moment feature")))
+        ctx.publish(tm.Scalars("plots/insert/gate", [value, float(advance)],
+                               ("svm decision value", "advance 1 / correct 0")))
+        ctx.publish(tm.Scalars("plots/insert/push_n", [-wrench[2]], ("push N",)))
+        ctx.publish(tm.Scalars("plots/insert/depth_mm", [self._cmd[2] * 1000, depth * 1000, self._cmd[0] * 1000,
+                                                         self._cmd[1] * 1000],
+                               ("commanded depth mm", "measured depth mm", "commanded x mm", "commanded y mm")))
         if advance:
             near = self._cmd[2] >= -p.contact_zone_m
             self._cmd[2] = min(self._cmd[2] + (p.step_m if near else p.free_step_m), p.target_depth_m + p.step_m)
@@ -213,7 +219,7 @@ class SvmInsert(Skill[InsertParams]):
                 step[2] = -p.relieve_m
             self._cmd += step
             ctx.publish(tm.Scalars("plots/insert/correction", [step[0] * 1000, step[1] * 1000],
-                                   ("dx mm", "dy mm")))
+                                   ("correction dx mm", "correction dy mm")))
         target = in_port(self._port, *self._cmd)
         ctx.robot.move_linear(target, p.step_speed_mps, p.step_accel_mps2)
         self._phase = _Phase.MOVING

@@ -126,6 +126,11 @@ class LocatePort(Skill[LocateParams]):
                                      f"last: {self._last_reason}")
         return RUNNING
 
+    def stop(self, ctx: SkillContext) -> None:
+        """Perception has ended: clear the camera panel (frame, corners, outline), so that the
+        viewer never shows this frame as the current one while the arm moves on."""
+        ctx.publish(tm.Clear("camera/image"))
+
     def _one_frame(self, ctx: SkillContext) -> None:
         p = self.params
         frame = ctx.robot.capture()
@@ -145,9 +150,9 @@ class LocatePort(Skill[LocateParams]):
         ctx.publish(tm.Points2D("camera/image/corners", det.corners_px, ("A", "B", "C", "D"), (255, 60, 60)))
         ctx.publish(tm.LineStrips2D("camera/image/reprojected", [outline_px(
             det.tag2camera, camera.camera_matrix_px, camera.dist_coeffs, p.tag.tag_size_mm)], (60, 255, 60)))
-        ctx.publish(tm.Scalars("plots/perception/detection", [det.reprojection_error_px, det.inlier_count,
-                                                              det.distance_m * 1000],
-                               ("reprojection error px", "inliers", "distance mm")))
+        ctx.publish(tm.Scalars("plots/perception/detection", [det.reprojection_error_px], ("reprojection error px",)))
+        ctx.publish(tm.Scalars("plots/perception/inliers", [float(det.inlier_count)], ("inliers",)))
+        ctx.publish(tm.Scalars("plots/perception/distance_mm", [det.distance_m * 1000], ("tag distance mm",)))
 
     def _finish(self, ctx: SkillContext) -> Done:
         p = self.params
@@ -163,7 +168,7 @@ class LocatePort(Skill[LocateParams]):
         ctx.blackboard["cover_tilt_deg"] = tilt
         ctx.publish(tm.Transform("world/estimated/port", port2base, axis_length_m=0.05))
         ctx.publish(tm.Transform("world/estimated/tag", tag2base, axis_length_m=0.02))
-        ctx.publish(tm.Scalars("plots/perception/cover_tilt_deg", [tilt], ("estimated",)))
+        ctx.publish(tm.Scalars("plots/perception/cover_tilt_deg", [tilt], ("estimated tilt deg",)))
         x, y, z = port2base[:3, 3]
         return Done("found", f"port at ({x:.4f}, {y:.4f}, {z:.4f}) m, cover tilt {tilt:.2f} deg, "
                              f"{len(self._tag2base)} frames within {spread_mm:.2f} mm")

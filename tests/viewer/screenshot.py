@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 SIZE = (1600, 1000)
+TOP_BAR_PX = 40
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 
 
@@ -114,6 +115,8 @@ class DevTools:
         self._buf = b""
         self._id = 0
         self.session: str | None = None
+        self.console: list[str] = []
+        """The page's console messages and uncaught errors so far (read while waiting for replies)."""
 
     def call(self, method: str, timeout_s: float = 60.0, **params: Any) -> dict[str, Any]:
         self._id += 1
@@ -132,6 +135,12 @@ class DevTools:
                 self._buf += chunk
             raw, self._buf = self._buf.split(b"\0", 1)
             reply = json.loads(raw)
+            method, params = reply.get("method"), reply.get("params", {})
+            if method == "Runtime.consoleAPICalled" and params.get("type") in ("error", "warning"):
+                args = reply["params"].get("args", [])
+                self.console.append(" ".join(str(a.get("value", a.get("description", ""))) for a in args))
+            elif reply.get("method") == "Runtime.exceptionThrown":
+                self.console.append(str(reply["params"].get("exceptionDetails", {}).get("text")))
             if reply.get("id") == self._id:
                 if "error" in reply:
                     raise RuntimeError(f"chromium: {method}: {reply['error']}")
@@ -140,12 +149,19 @@ class DevTools:
     def open(self, url: str, size: tuple[int, int]) -> None:
         target = self.call("Target.createTarget", url="about:blank")["targetId"]
         self.session = self.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
-        self.call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1], deviceScaleFactor=1, mobile=False)
+        self.call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1], deviceScaleFactor=1,
+                  mobile=False)
         self.call("Page.enable")
+        self.call("Runtime.enable")
         self.call("Page.navigate", url=url)
 
-    def capture(self) -> bytes:
-        return base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+    def capture(self, below_px: int = 0, size: tuple[int, int] = SIZE) -> bytes:
+        """A PNG of the page; ``below_px``: only what lies below that many pixels (the viewer's
+        top bar shows a latency figure that changes on every frame)."""
+        params: dict[str, Any] = {"format": "png"}
+        if below_px:
+            params["clip"] = {"x": 0, "y": below_px, "width": size[0], "height": size[1] - below_px, "scale": 1}
+        return base64.b64decode(self.call("Page.captureScreenshot", timeout_s=180, **params)["data"])
 
     def close(self) -> None:
         with contextlib.suppress(Exception):
@@ -160,7 +176,7 @@ class DevTools:
 
 
 def screenshot(rrd: str | Path, out: str | Path, at_s: float | None = None, size: tuple[int, int] = SIZE,
-               min_wait_s: float = 15.0, max_wait_s: float = 40.0, settle_s: float = 3.0) -> Path:
+               min_wait_s: float = 15.0, max_wait_s: float = 300.0, settle_s: float = 4.0) -> Path:
     """Write a PNG of the default layout of ``rrd`` in the web viewer, with the time cursor at
     ``at_s`` (s of ``sim_time``) if given. Raises RuntimeError without Chromium."""
     browser = chromium()
@@ -176,14 +192,14 @@ def screenshot(rrd: str | Path, out: str | Path, at_s: float | None = None, size
             tools.open(url, size)
             start = time.monotonic()
             time.sleep(min_wait_s)
-            last = tools.capture()
+            last = tools.capture(TOP_BAR_PX, size)
             while time.monotonic() - start < max_wait_s:
                 time.sleep(settle_s)
-                shot = tools.capture()
+                shot = tools.capture(TOP_BAR_PX, size)
                 if shot == last:
                     break
                 last = shot
-            out.write_bytes(last)
+            out.write_bytes(tools.capture())
         finally:
             tools.close()
     return out
@@ -200,7 +216,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     at = failure_time(args.rrd) if args.at_failure else args.at
     w, h = (int(v) for v in args.size.split("x"))
-    print(screenshot(args.rrd, args.png, at_s=at, size=(w, h)), f"(time cursor: {'end' if at is None else f'{at:.3f} s'})")
+    png = screenshot(args.rrd, args.png, at_s=at, size=(w, h))
+    print(png, f"(time cursor asked: {'none' if at is None else f'{at:.3f} s'})")
     return 0
 
 
