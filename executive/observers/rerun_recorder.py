@@ -114,6 +114,15 @@ def _transform_columns(rows: list[np.ndarray]) -> Any:
     return rr.Transform3D.columns(translation=m[:, :3, 3], mat3x3=m[:, :3, :3])
 
 
+def _log_clear(rec: rr.RecordingStream, path: str, tick: int, time_s: float) -> bool:
+    """Clear ``path`` and below from the next tick on (a clear at the very time of the last frame
+    leaves that frame shown in the web viewer); returns False: the stream's time is not the run's."""
+    rec.set_time("tick", sequence=tick + 1)
+    rec.set_time("sim_time", duration=time_s + 1e-6)
+    rec.log(path, rr.Clear(recursive=True))
+    return False
+
+
 def _rgb(color: tuple[int, int, int] | None) -> Any:
     return None if color is None else [list(color)]
 
@@ -348,7 +357,7 @@ class RerunRecorder(Observer):
         elif isinstance(r, tm.JointAngles):
             self._log_joints(r)
         elif isinstance(r, tm.Clear):
-            log(r.path, rr.Clear(recursive=True))
+            self._stamped = _log_clear(self.rec, r.path, self._tick, self._time_s)
 
     def _log_urdf(self, r: tm.RobotModel) -> None:
         """Log the model's meshes under the parent of ``r.path`` with frames prefixed by the
