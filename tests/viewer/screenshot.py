@@ -6,7 +6,7 @@ headless Chromium, driven over the DevTools protocol (``--remote-debugging-pipe`
 ``rerun --serve-web FILE`` hosts the web viewer (``--web-viewer-port``) and a gRPC proxy that
 serves the file (``--port``); the page opens ``?url=rerun+http://127.0.0.1:PORT/proxy``. The
 time cursor is set with the viewer URL's ``#when=sim_time@<t>s`` fragment. The screenshot is
-taken once two consecutive captures are equal (the viewer has finished loading and drawing).
+taken once consecutive captures over 15 s are equal (the viewer has finished loading and drawing).
 Needs ``chromium`` (Debian's package; not in CI: :func:`chromium` returns None there).
 """
 
@@ -31,6 +31,10 @@ from typing import Any
 
 SIZE = (1600, 1000)
 TOP_BAR_PX = 40
+DRAWN_MIN_BYTES = 120_000
+"""A capture smaller than this is the loading page (~11 kB) or the empty layout before any data
+has arrived (~77 kB at 1600x1000, for tens of seconds on a busy machine), not a drawn recording
+(mock demo ~210 kB, EV mission ~360 kB)."""
 BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")
 
 
@@ -176,9 +180,12 @@ class DevTools:
 
 
 def screenshot(rrd: str | Path, out: str | Path, at_s: float | None = None, size: tuple[int, int] = SIZE,
-               min_wait_s: float = 15.0, max_wait_s: float = 300.0, settle_s: float = 4.0) -> Path:
+               min_wait_s: float = 20.0, max_wait_s: float = 300.0, settle_s: float = 5.0,
+               settled: int = 3) -> Path:
     """Write a PNG of the default layout of ``rrd`` in the web viewer, with the time cursor at
-    ``at_s`` (s of ``sim_time``) if given. Raises RuntimeError without Chromium."""
+    ``at_s`` (s of ``sim_time``) if given, once ``settled`` captures ``settle_s`` apart have
+    shown the same (the file has streamed in and been drawn; a starved CPU needs the margin).
+    Raises RuntimeError without Chromium."""
     browser = chromium()
     if browser is None:
         raise RuntimeError("no chromium on PATH (Debian: apt-get install chromium)")
@@ -192,12 +199,11 @@ def screenshot(rrd: str | Path, out: str | Path, at_s: float | None = None, size
             tools.open(url, size)
             start = time.monotonic()
             time.sleep(min_wait_s)
-            last = tools.capture(TOP_BAR_PX, size)
-            while time.monotonic() - start < max_wait_s:
+            last, same = tools.capture(TOP_BAR_PX, size), 0
+            while time.monotonic() - start < max_wait_s and same < settled:
                 time.sleep(settle_s)
                 shot = tools.capture(TOP_BAR_PX, size)
-                if shot == last:
-                    break
+                same = same + 1 if shot == last and len(shot) > DRAWN_MIN_BYTES else 0
                 last = shot
             out.write_bytes(tools.capture())
         finally:
