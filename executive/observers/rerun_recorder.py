@@ -115,11 +115,13 @@ def _transform_columns(rows: list[np.ndarray]) -> Any:
 
 
 def _log_clear(rec: rr.RecordingStream, path: str, tick: int, time_s: float) -> bool:
-    """Clear ``path`` and below from the next tick on (a clear at the very time of the last frame
-    leaves that frame shown in the web viewer); returns False: the stream's time is not the run's."""
+    """Clear ``path`` and below from the next tick on; an image there is also emptied explicitly
+    (the 0.41 web viewer kept drawing a JPEG frame under a ``Clear``, while it hid the overlays).
+    Returns False: the stream's time is no longer the run's."""
     rec.set_time("tick", sequence=tick + 1)
     rec.set_time("sim_time", duration=time_s + 1e-6)
     rec.log(path, rr.Clear(recursive=True))
+    rec.log(path, rr.EncodedImage.cleared())
     return False
 
 
