@@ -18,6 +18,7 @@ import contextlib
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -72,7 +73,7 @@ def serve_web(rrd: str | Path, timeout_s: float = 30.0) -> Iterator[str]:
     web, grpc = free_port(), free_port()
     proc = subprocess.Popen([rerun_cli(), "--serve-web", str(rrd), "--bind", "127.0.0.1",
                              "--web-viewer-port", str(web), "--port", str(grpc)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     try:
         deadline = time.monotonic() + timeout_s
         while True:
@@ -86,12 +87,20 @@ def serve_web(rrd: str | Path, timeout_s: float = 30.0) -> Iterator[str]:
                 time.sleep(0.2)
         yield f"http://127.0.0.1:{web}/?url=" + urllib.parse.quote(f"rerun+http://127.0.0.1:{grpc}/proxy", safe="")
     finally:
-        proc.terminate()
+        _end_group(proc)
+
+
+def _end_group(proc: subprocess.Popen[bytes]) -> None:
+    """End ``proc`` and its children: it leads its own session (the ``rerun`` of a venv is a
+    Python wrapper that runs the real binary as a child, which a plain terminate leaves behind)."""
+    for sig, wait_s in ((signal.SIGTERM, 10), (signal.SIGKILL, 5)):
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, sig)
         try:
-            proc.wait(timeout=10)
+            proc.wait(timeout=wait_s)
+            return
         except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+            continue
 
 
 class DevTools:
@@ -113,7 +122,8 @@ class DevTools:
             [browser, "--headless=new", "--no-sandbox", "--remote-debugging-pipe", f"--user-data-dir={profile}",
              f"--window-size={size[0]},{size[1]}", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
              "--no-first-run", "--disable-dev-shm-usage", "--hide-scrollbars", "about:blank"],
-            preexec_fn=fds, close_fds=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            preexec_fn=fds, close_fds=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            start_new_session=True)
         os.close(to_r)
         os.close(from_w)
         self._buf = b""
@@ -172,9 +182,7 @@ class DevTools:
             self.call("Browser.close", timeout_s=5)
         with contextlib.suppress(subprocess.TimeoutExpired):
             self.proc.wait(timeout=10)
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait()
+        _end_group(self.proc)
         os.close(self._to_w)
         os.close(self._from_r)
 
