@@ -25,7 +25,7 @@ PALETTE = (0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0x9467BDFF, 0x8C564BFF, 0xE377C2F
 #: The first palette colour of each entity's series, so that entities sharing a tab differ.
 SERIES_OFFSET = {"plots/insert/push_n": 3, "plots/truth/insertion_mm": 4, "plots/insert/correction": 6,
                  "plots/insert/features": 2, "plots/perception/tag_error": 1, "plots/perception/distance_mm": 2,
-                 "plots/truth/cover_angle_deg": 3, "plots/perception/cover_tilt_deg": 2,
+                 "plots/truth/cover_angle_deg": 5, "plots/perception/cover_tilt_deg": 4,
                  "plots/cycle/deadline": 7, "plots/insert/force_reference_n": 3,
                  "plots/insert/torque_reference_nm": 3}
 #: Tabs of time series: (name, entities; an entity with a tuple shows only those series).
