@@ -71,10 +71,16 @@ def default_blueprint() -> rrb.Blueprint:
     plots = rrb.Tabs(*(_plot_tab(name, entities) for name, entities in PLOT_TABS), rest, name="time series")
     cell = rrb.Spatial3DView(origin="world", name="cell", eye_controls=eye,
                              contents=["+ $origin/**", *(f"- /{p}" for p in HIDDEN_3D)])
+    # the socket seen from 12 cm in front of the nominal port, a little off its axis: the plug
+    # tip, the socket axis and (in simulation) the tip's error to it (world/truth/tip_to_axis)
+    close = rrb.Spatial3DView(origin="world", name="socket close-up",
+                              eye_controls=rrb.EyeControls3D(position=(0.58, 0.19, 0.49),
+                                                             look_target=(0.72, 0.14, 0.445), eye_up=(0.0, 0.0, 1.0)),
+                              contents=["+ $origin/**", *(f"- /{p}" for p in HIDDEN_3D)])
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                cell,
+                rrb.Tabs(cell, close, name="3D"),
                 rrb.Spatial2DView(origin="camera/image", name="wrist camera"),
                 row_shares=[3, 2],
             ),

@@ -37,7 +37,7 @@ import rerun as rr
 from executive import telemetry as tm
 from executive.observers.base import Observer, RunInfo, RunResult, TransitionInfo
 from executive.observers.blueprint import FAILURE_PLOT, default_blueprint, series_lines
-from executive.observers.rrd_file import RrdClaim, incomplete
+from executive.observers.rrd_file import RrdClaim, incomplete, start_sinks
 
 log = logging.getLogger("chargehand.recording")
 
@@ -150,7 +150,7 @@ class RerunRecorder(Observer):
         if connect_url:
             sinks.append(rr.GrpcSink(connect_url))
         if sinks:
-            self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+            start_sinks(self.rec, sinks, blueprint, self._claim)
         if spawn:
             self.rec.spawn(default_blueprint=blueprint)
         self._tick = -1

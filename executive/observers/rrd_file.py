@@ -14,8 +14,11 @@ complete instead of printing the path of an unreadable file.
 from __future__ import annotations
 
 import os
+import sys
+import threading
 import warnings
 from pathlib import Path
+from typing import Any
 
 from executive.errors import ChargehandError
 
@@ -88,3 +91,32 @@ def incomplete(path: Path) -> str | None:
     if any("no footer" in str(w.message) for w in caught):
         return f"{path} has no footer: a write failed (disk full?); what was written can still be inspected"
     return None
+
+
+SINK_START_TIMEOUT_S = 15.0
+"""Longest wait for the recording's sinks to start (s)."""
+
+
+def start_sinks(rec: Any, sinks: list[Any], blueprint: Any, claim: RrdClaim | None,
+                timeout_s: float = SINK_START_TIMEOUT_S) -> None:
+    """``rec.set_sinks(*sinks)`` with a deadline. Rerun 0.41 blocks for good in ``set_sinks`` when
+    the file sink cannot write its first bytes (a full disk, a file-size limit). This is called
+    before the backend exists, so nothing can have moved: on the deadline the process says why
+    and exits with code 2 at once (the stuck SDK thread would also block a normal exit)."""
+    done = threading.Event()
+
+    def run() -> None:
+        rec.set_sinks(*sinks, default_blueprint=blueprint)
+        done.set()
+
+    threading.Thread(target=run, name="rrd-sinks", daemon=True).start()
+    if done.wait(timeout_s):
+        return
+    if claim is not None:
+        claim.release()
+    where = f" {claim.path}" if claim is not None else ""
+    sys.stderr.write(f"chargehand: the recording{where} could not be started within {timeout_s:g} s "
+                     "(is the disk full?); nothing moved\n")
+    sys.stderr.flush()
+    sys.stdout.flush()
+    os._exit(2)

@@ -112,6 +112,11 @@ class SimBackend:
                                                                truth.lateral_offset_m * 1000],
                                   ("true depth mm", "true lateral offset mm")))
             out.append(tm.Transform("world/truth/plug_tip", truth.tcp_true2base, axis_length_m=0.02))
+            # the plug tip's error to the socket axis (port z), as a segment in the 3D close-up
+            tip_port = invert(truth.port2base) @ truth.tcp_true2base[:, 3]
+            on_axis = truth.port2base @ np.array([0.0, 0.0, tip_port[2], 1.0])
+            out.append(tm.LineStrip3D("world/truth/tip_to_axis",
+                                      np.array([truth.tcp_true2base[:3, 3], on_axis[:3]]), color_rgb=(230, 40, 40)))
         return out
 
     def static_telemetry(self) -> Sequence[tm.Record]:
@@ -124,6 +129,9 @@ class SimBackend:
             tm.Transform("world/truth/port", truth.port2base, axis_length_m=0.05),
             tm.Transform("world/truth/tag", truth.tag2base, axis_length_m=0.02),
             tm.Transform("world/truth/camera2flange", truth.camera2flange),
+            tm.LineStrip3D("world/truth/socket_axis",
+                           np.array([(truth.port2base @ np.array([0.0, 0.0, z, 1.0]))[:3] for z in (-0.15, 0.03)]),
+                           color_rgb=(40, 200, 90)),
         ]
 
     def _body_pose(self, which: str) -> np.ndarray:

@@ -1,6 +1,6 @@
 """Recordings survive the disk and each other (issue 8, class 6): a second run aimed at a
 recording another run is writing is told and moves nothing; a lock left by a killed run is
-taken over; a write that fails (here a file-size limit, as a full disk would) makes the run a
+taken over; a write that fails (here a file-size limit, as a full disk would) mid-run or at the start makes the run a
 failure that says so, after the robot was made safe, instead of printing an unreadable path."""
 
 from __future__ import annotations
@@ -50,9 +50,14 @@ def test_a_lock_left_by_a_killed_run_is_taken_over(tmp_path: Path):
     assert rrd_verify(rrd).returncode == 0
 
 
-def _small_files() -> None:  # in the child: writes past 64 KiB fail with EFBIG, as on a full disk
+def _small_files() -> None:  # in the child: writes past 1 MiB fail with EFBIG, as on a disk that fills
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # (the mock run's recording is ~4 MB)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (1 << 20, 1 << 20))
+
+
+def _tiny_files() -> None:  # not even the recording's first bytes fit
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-    resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+    resource.setrlimit(resource.RLIMIT_FSIZE, (4 * 1024, 4 * 1024))
 
 
 def test_a_recording_that_could_not_be_written_fails_the_run_after_the_robot_is_safe(tmp_path: Path):
@@ -66,3 +71,17 @@ def test_a_recording_that_could_not_be_written_fails_the_run_after_the_robot_is_
     assert "the recording is not complete" in out and "Traceback" not in out
     assert f"recording: {rrd}" not in proc.stdout  # no path printed as if it were readable
     assert time.monotonic() - start < 300
+
+
+def test_a_recording_that_cannot_even_start_is_refused_before_anything_moves(tmp_path: Path):
+    rrd = tmp_path / "none.rrd"
+    proc = subprocess.run([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd)], cwd=REPO,
+                          capture_output=True, text=True, timeout=300, preexec_fn=_tiny_files)
+    out = proc.stdout + proc.stderr
+    assert "Traceback" not in out
+    if proc.returncode == 2:  # Rerun's set_sinks blocked on the dead file: stopped before the backend existed
+        assert "could not be started" in proc.stderr and "nothing moved" in proc.stderr
+        assert "-> approach" not in proc.stdout
+    else:  # or the SDK dropped the write and the run went on: then the end says so
+        assert proc.returncode == 1 and "the recording is not complete" in out, out
+    assert not (tmp_path / "none.rrd.lock").exists()
