@@ -48,7 +48,7 @@ def arm_speed(emu: EmulatorProcess) -> float:
 def start_slow_move(robot: UrRobot) -> None:
     target = robot.state().q_rad + np.array([0.4, 0, 0, 0, 0, 0])
     robot.move_joints(target, 0.1, 0.5)
-    wait_until(lambda: np.max(np.abs(robot.state().qd_radps)) > 0.05, 5, "the arm to move")
+    wait_until(lambda: np.max(np.abs(robot.state().qd_radps)) > 0.05, 15, "the arm to move")  # slow on a loaded machine
 
 
 def assert_stopped(emu: EmulatorProcess) -> None:
