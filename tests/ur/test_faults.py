@@ -46,7 +46,10 @@ def arm_speed(emu: EmulatorProcess) -> float:
 
 
 def start_slow_move(robot: UrRobot) -> None:
-    target = robot.state().q_rad + np.array([0.4, 0, 0, 0, 0, 0])
+    q = robot.state().q_rad
+    # toward the middle of the base joint's range: the tests of this module share one emulator,
+    # and each stops its move part way, so always turning the same way walked joint 0 to its limit
+    target = q + np.array([-0.4 if q[0] > 0 else 0.4, 0, 0, 0, 0, 0])
     robot.move_joints(target, 0.1, 0.5)
     wait_until(lambda: np.max(np.abs(robot.state().qd_radps)) > 0.05, 15, "the arm to move")  # slow on a loaded machine
 
