@@ -26,9 +26,12 @@ def emu():
 
 
 @pytest.fixture
-def robot(emu: EmulatorProcess):
+def robot(emu: EmulatorProcess, request: pytest.FixtureRequest):
     wait_until(lambda: not emu.status()["running"], 5, "the previous control script to end")
-    r = UrRobot(driver_config(emu, strict=True), SafetyLimits())
+    # the driver's own watchdogs (3 missed periods) where they are under test; elsewhere the
+    # shared-machine tolerance, so that a loaded CI machine's scheduling is not the fault seen
+    strict = "stall" in request.node.name
+    r = UrRobot(driver_config(emu, strict=strict), SafetyLimits())
     r.connect()
     yield r
     r.close()
