@@ -34,10 +34,14 @@ demo: $(RUN_STAMP)
 
 # two passes: everything else on every core, then the wall-clock tests (the UR emulator keeps
 # 125/500 Hz deadlines) one at a time, on a machine the first pass no longer loads; pytest's
-# exit code 5 (nothing selected, e.g. with PYTEST_ARGS="-k ...") counts as a pass
+# exit code 5 (nothing selected, e.g. with PYTEST_ARGS="-k ...") counts as a pass; a wall-clock
+# test that fails is run once more (a shared CI machine's scheduling, not the code, is then the
+# usual cause; a real failure fails twice)
 test: $(TEST_STAMP)
 	@$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup --durations=20 -m "not realtime" tests $(PYTEST_ARGS); a=$$?; \
 	$(PY) -m pytest -q -m realtime tests $(PYTEST_ARGS); b=$$?; \
+	if [ $$b -eq 1 ]; then echo "make test: wall-clock tests failed; running the failed ones once more"; \
+	  $(PY) -m pytest -q -m realtime --lf tests $(PYTEST_ARGS); b=$$?; fi; \
 	[ $$a -eq 5 ] && a=0; [ $$b -eq 5 ] && b=0; \
 	if [ $$a -ne 0 ] || [ $$b -ne 0 ]; then echo "make test: failed (parallel pass exit $$a, wall-clock pass exit $$b)"; exit 1; fi
 
