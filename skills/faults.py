@@ -52,8 +52,8 @@ class _CellFault:
         return None
 
     def values(self, params: Any) -> dict[str, Any]:
-        """The switch's values beyond its window."""
-        return {}
+        """The switch's values beyond its window: every param but ``start_s`` and ``duration_s``."""
+        return {k: v for k, v in params.model_dump().items() if k not in WindowParams.model_fields}
 
     def apply(self, run: FaultRun, params: Any) -> None:
         cell = getattr(run.backend, "cell", None)
@@ -105,8 +105,6 @@ class FtSpike(_CellFault):
     description = "a force spike in the reading (default 120 N during the insertion): the watchdog trips"
     params_model = FtSpikeParams
 
-    def values(self, params: Any) -> dict[str, Any]:
-        return {"force_n": params.force_n}
 
 
 class CoverJammedParams(WindowParams):
@@ -118,8 +116,6 @@ class CoverJammed(_CellFault):
     description = "the cover hinge is held shut: l_slide ends 'cover_stuck' (twice), then the plug retracts"
     params_model = CoverJammedParams
 
-    def values(self, params: Any) -> dict[str, Any]:
-        return {"torque_nm": params.torque_nm}
 
 
 class CoverFlopsParams(WindowParams):
@@ -133,8 +129,6 @@ class CoverFlops(_CellFault):
     description = "the cover's open stop breaks and it swings shut in front of the socket: the insertion fails"
     params_model = CoverFlopsParams
 
-    def values(self, params: Any) -> dict[str, Any]:
-        return {"torque_nm": params.torque_nm}
 
 
 class PortMovedParams(WindowParams):
@@ -147,8 +141,6 @@ class PortMoved(_CellFault):
     description = "the port is moved (default 0.2 m sideways at the start): the tag is out of view, 'not_found'"
     params_model = PortMovedParams
 
-    def values(self, params: Any) -> dict[str, Any]:
-        return {"offset_m": params.offset_m}
 
 
 class PlugSlippedParams(WindowParams):
@@ -163,8 +155,6 @@ class PlugSlipped(_CellFault):
     description = "the plug slips in the gripper (default 6 mm sideways while aligning): the insertion fails"
     params_model = PlugSlippedParams
 
-    def values(self, params: Any) -> dict[str, Any]:
-        return {"offset_m": params.offset_m, "ramp_s": params.ramp_s}
 
 
 # ---------------------------------------------------------------------- skill faults
