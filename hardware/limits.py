@@ -7,6 +7,8 @@ so a backend can latch a protective stop at its own rate without raising in its 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -123,9 +125,11 @@ def check_pose_matrix(pose: FloatArray, name: str = "tcp2base") -> FloatArray:
 
 
 def wrench_violation(limits: SafetyLimits, wrench: FloatArray) -> str | None:
-    """Message when |F| or |M| of a measured wrench (6,) exceeds the protective-stop limits."""
-    force = float(np.linalg.norm(wrench[:3]))
-    torque = float(np.linalg.norm(wrench[3:]))
+    """Message when |F| or |M| of a measured wrench (6,) exceeds the protective-stop limits.
+    (Runs once per controller package on the ur backend: plain floats, no array temporaries.)"""
+    fx, fy, fz, mx, my, mz = (float(v) for v in wrench[:6])
+    force = math.sqrt(fx * fx + fy * fy + fz * fz)
+    torque = math.sqrt(mx * mx + my * my + mz * mz)
     if force > limits.max_force_n:
         return f"measured force |F|={force:.1f} N exceeds max_force_n={limits.max_force_n:.1f} N"
     if torque > limits.max_torque_nm:

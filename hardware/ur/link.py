@@ -1,10 +1,13 @@
 """The driver's real-time link, in its own process: it owns the RTDE stream and the command
 socket, so the executive's work (perception, recording) never delays a keepalive.
 
-The link process receives every RTDE package at the controller rate and answers each with one
-command frame: the next frame the robot queued, else a keepalive. It forwards every package to
-the driver process, where :class:`Link`'s thread decodes a :class:`Sample` and runs the robot's
-per-package hook (status, force guard, limits), whose frames go back to the link process.
+The link process receives every RTDE package at the controller rate, answers each with a
+keepalive and sends command frames the moment the driver makes them. Every package goes to
+shared memory; the driver's thread (:class:`Link`) is woken for every package while a motion
+runs, otherwise only for packages with news (status, safety, the script's registers), a wrench
+above the watch levels the robot set, or a 50 Hz heartbeat; readers of the state between those
+(:meth:`Link.refresh`) take the newest package. Either way the robot's hook (status, force
+guard, limits) sees each package it acts on once, in order.
 It ends with a fault (reported to the driver) when more than ``max_missed`` periods pass without
 a package, a package is malformed, a socket closes, or the driver falls silent for
 ``DRIVER_SILENCE_S`` (it then stops sending, so the control script's receive timeout brakes the
@@ -16,28 +19,37 @@ from __future__ import annotations
 import ctypes
 import math
 import multiprocessing as mp
+import os
+import select
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from hardware.errors import HardwareFault
 from hardware.ur import rtde_types as rt
 
+#: the fields whose change wakes the driver (status, safety, the script's registers); last in
+#: the recipe, so that the link process compares one byte range per package
+NEWS = ["output_double_register_24", "robot_mode", "safety_mode", "safety_status_bits", "runtime_state",
+        "robot_status_bits", "output_int_register_24", "output_int_register_25", "output_int_register_26"]
 #: what the driver reads from the controller every cycle
 OUTPUTS = ["timestamp", "actual_q", "actual_qd", "actual_TCP_pose", "actual_TCP_speed", "actual_TCP_force",
-           "target_q", "robot_mode", "safety_mode", "safety_status_bits", "runtime_state", "robot_status_bits",
-           "output_int_register_24", "output_int_register_25", "output_int_register_26",
-           "output_double_register_24"]
+           "target_q", *NEWS]
 RAW_WRENCH = "ft_raw_wrench"
+
+
+def recipe(raw_wrench: bool) -> tuple[str, ...]:
+    """The output recipe: :data:`OUTPUTS`, with ``ft_raw_wrench`` before the news fields."""
+    head = OUTPUTS[:len(OUTPUTS) - len(NEWS)]
+    return (*head, *([RAW_WRENCH] if raw_wrench else []), *NEWS)
 #: the link process stops keeping the arm alive when the driver process says nothing this long
 DRIVER_SILENCE_S = 1.0
 
 
-@dataclass(frozen=True)
-class Sample:
+class Sample(NamedTuple):
     """One controller state (controller clock ``time_s``; ``received_s`` is the PC's
     monotonic clock at reception). Poses and wrenches as UR vectors in base."""
 
@@ -87,33 +99,59 @@ def write_package(meta: Any, raw: Any, payload: bytes, received_s: float, counte
     meta[0] += 1.0  # even: done
 
 
-def read_package(meta: Any, raw: Any, packer: Any, types: list[str], names: list[str]
-                 ) -> tuple[float, dict[str, Any], float, tuple[float, ...]] | None:
-    """A consistent copy of the newest package (driver process): (seq, values, received_s,
-    counters), or None while it is being written."""
+class Decoder:
+    """Packed package bytes -> :class:`Sample`: one ``struct.unpack`` of the recipe and one
+    float64 array of every value, the vectors being views of it (the link thread decodes 500
+    packages a second; a Python value per field costs several times more)."""
+
+    def __init__(self, types: list[str], names: list[str]) -> None:
+        self.packer = rt.struct_of(types)
+        self.size = self.packer.size
+        self.index: dict[str, int | slice] = {}
+        i = 0
+        for name, t in zip(names, types, strict=True):
+            n = _COUNTS.get(t, 1)
+            self.index[name] = i if n == 1 else slice(i, i + n)
+            i += n
+        self.raw = RAW_WRENCH in names
+
+    def __call__(self, data: bytes, received_s: float) -> Sample:
+        flat = self.packer.unpack(data)
+        arr = np.array(flat, dtype=np.float64)
+        ix = self.index
+        return Sample(
+            flat[ix["timestamp"]], received_s, arr[ix["actual_q"]], arr[ix["actual_qd"]], arr[ix["target_q"]],
+            arr[ix["actual_TCP_pose"]], arr[ix["actual_TCP_speed"]], arr[ix["actual_TCP_force"]],
+            arr[ix[RAW_WRENCH]] if self.raw else None, flat[ix["robot_mode"]], flat[ix["safety_mode"]],
+            flat[ix["safety_status_bits"]], flat[ix["runtime_state"]], flat[ix["robot_status_bits"]],
+            flat[ix["output_int_register_24"]], flat[ix["output_int_register_25"]],
+            flat[ix["output_int_register_26"]], flat[ix["output_double_register_24"]])
+
+
+_COUNTS = {"VECTOR3D": 3, "VECTOR6D": 6, "VECTOR6INT32": 6, "VECTOR6UINT32": 6}
+
+
+def read_package(meta: Any, raw: Any, decode: Decoder) -> tuple[float, Sample, tuple[float, ...]] | None:
+    """A consistent copy of the newest package (driver process): (seq, sample, counters), or
+    None while it is being written."""
     for _ in range(10):
         seq = meta[0]
         if seq % 2:
             continue
-        data = ctypes.string_at(raw, packer.size)
+        data = ctypes.string_at(raw, decode.size)
         info = meta[:]
         if meta[0] == seq:
-            values = dict(zip(names, rt.unflatten(types, packer.unpack(data)), strict=True))
-            return seq, values, info[1], tuple(info[2:6])
+            return seq, decode(data, info[1]), tuple(info[2:6])
     return None
 
 
-def sample_from(values: dict[str, Any], received_s: float) -> Sample:
-    v = values
-    raw = v.get(RAW_WRENCH)
-    return Sample(
-        float(v["timestamp"]), received_s, np.asarray(v["actual_q"], float), np.asarray(v["actual_qd"], float),
-        np.asarray(v["target_q"], float), np.asarray(v["actual_TCP_pose"], float),
-        np.asarray(v["actual_TCP_speed"], float), np.asarray(v["actual_TCP_force"], float),
-        None if raw is None else np.asarray(raw, float), int(v["robot_mode"]), int(v["safety_mode"]),
-        int(v["safety_status_bits"]), int(v["runtime_state"]), int(v["robot_status_bits"]),
-        int(v["output_int_register_24"]), int(v["output_int_register_25"]),
-        int(v["output_int_register_26"]), float(v["output_double_register_24"]))
+def _drain(fd: int) -> None:
+    """Read everything waiting on a non-blocking pipe."""
+    try:
+        while os.read(fd, 4096):
+            pass
+    except (BlockingIOError, InterruptedError):
+        pass
 
 
 @dataclass(frozen=True)
@@ -156,6 +194,10 @@ class Link:
         self._meta = ctx.Array("d", META_SLOTS, lock=False)
         self._raw = ctx.Array("B", RAW_BYTES, lock=False)
         self._types: list[str] = []
+        self._decode: Decoder | None = None
+        self._deliver_lock = threading.Lock()
+        self._delivered = -1.0
+        self._watch: tuple[bool, float, float] | None = None
         from hardware.ur.link_process import run_link
 
         self._proc = ctx.Process(target=run_link, args=(child, child_ticks, self._meta, self._raw, spec),
@@ -175,6 +217,7 @@ class Link:
             self._proc.join(timeout=1.0)
             raise HardwareFault(rest[0])
         self.version, self.reverse_port, self.scheduling, self._types = rest[0], rest[1], rest[2], rest[3]
+        self._decode = Decoder(self._types, list(self.spec.outputs))
         self.alive = True
         self._thread.start()
 
@@ -189,6 +232,31 @@ class Link:
         """Queue a frame in the link process (sent with the answer to the next package; an
         urgent one first; a motion replaces motions not sent yet)."""
         self._post(("frame", frame, motion, urgent))
+
+    def watch(self, dense: bool, force_n: float, torque_nm: float) -> None:
+        """Which packages wake the driver's thread: every one (``dense``), or only those with
+        news, a wrench above ``force_n`` / ``torque_nm`` (N, N m, norms), and a 50 Hz heartbeat.
+        Sent to the link process only when it changes."""
+        want = (bool(dense), float(force_n), float(torque_nm))
+        if want != self._watch:
+            self._watch = want
+            self._post(("watch", *want))
+
+    def refresh(self) -> None:
+        """Hand the newest package to the hook now if it has not seen it (any thread; used by
+        readers of the state between the packages that wake the link thread)."""
+        if self._decode is None or not self.alive:
+            return
+        got = read_package(self._meta, self._raw, self._decode)
+        if got is not None:
+            self._deliver(got[0], got[1])
+
+    def _deliver(self, seq: float, sample: Sample) -> None:
+        with self._deliver_lock:
+            if seq <= self._delivered:
+                return
+            self._delivered = seq
+            self.hook(sample)
 
     def _post(self, msg: tuple[Any, ...]) -> None:
         with self._send_lock:
@@ -211,29 +279,34 @@ class Link:
     def _run(self) -> None:
         h = self.health
         last_alive = 0.0
-        last_seq = -1.0
-        names = list(self.spec.outputs)
-        packer = rt.struct_of(self._types)
+        decode = self._decode
+        assert decode is not None
+        ticks_fd, conn_fd = self._ticks.fileno(), self._conn.fileno()
+        os.set_blocking(ticks_fd, False)
+        poller = select.poll()  # one poll object for the thread's life: no selector per wake-up
+        poller.register(ticks_fd, select.POLLIN)
+        poller.register(conn_fd, select.POLLIN)
         try:
             while not self._stop.is_set():
-                if self._ticks.poll(0.1):
-                    while self._ticks.poll():  # the link process says 'new package'; take the newest
-                        self._ticks.recv_bytes()
-                    got = read_package(self._meta, self._raw, packer, self._types, names)
-                    if got is not None and got[0] != last_seq:
-                        last_seq, values, received_s, counters = got
+                ready = {fd for fd, _ in poller.poll(100)}
+                if ticks_fd in ready:
+                    _drain(ticks_fd)  # 'new package' ticks (raw bytes); take the newest package
+                    got = read_package(self._meta, self._raw, decode)
+                    if got is not None:
+                        seq, sample, counters = got
                         h.packets, h.missed_periods, h.max_gap_s, h.frames_sent = (
                             int(counters[0]), int(counters[1]), counters[2], int(counters[3]))
-                        self.hook(sample_from(values, received_s))
-                        if received_s - last_alive > 0.02:
+                        self._deliver(seq, sample)
+                        if sample.received_s - last_alive > 0.02:
                             self._post(("alive",))
-                            last_alive = received_s
-                elif not self._proc.is_alive():
-                    raise HardwareFault("the link process died")
-                else:
+                            last_alive = sample.received_s
+                elif not ready:
+                    if not self._proc.is_alive():
+                        raise HardwareFault("the link process died")
                     self._post(("alive",))
-                while self._conn.poll():
-                    self._event(*self._conn.recv())
+                if conn_fd in ready:
+                    while self._conn.poll():
+                        self._event(*self._conn.recv())
         except HardwareFault as exc:
             self._fail(str(exc))
         except (EOFError, OSError):

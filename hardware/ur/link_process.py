@@ -3,15 +3,22 @@
 Runs with SCHED_FIFO when allowed and a frozen garbage collector; never imports the executive.
 Messages to the driver: ``("ready", version, reverse_port, scheduling)``, ``("attached",)``,
 ``("lost", text)``, ``("fault", text)``; each package goes into shared memory plus a one-byte
-tick. From the driver: ``("frame", bytes, motion, urgent)``, ``("accept",)``, ``("detach",)``,
-``("alive",)``, ``("stop",)``. Frames that arrive while a package is awaited are sent with the
-answer to that package: a command reaches the script in the next control cycle.
+tick (a raw write on the tick pipe). From the driver: ``("frame", bytes, motion, urgent)``,
+``("accept",)``, ``("detach",)``, ``("alive",)``, ``("watch", dense, force_n, torque_nm)``,
+``("stop",)``. The driver is ticked for every package while it asks for them (``dense``: a
+motion runs), else for packages with news (status, safety, the script's registers), a wrench
+over its watch levels, or after ``HEARTBEAT_S``; the newest package is always in shared memory.
+The script gets one keepalive per package, and every command frame the moment it arrives: the
+script drains what arrived before its cycle, so a command reaches the arm in the next control
+cycle.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import os
+import select
 import socket
 import struct
 import time
@@ -19,11 +26,25 @@ from typing import Any
 
 from hardware.errors import HardwareFault
 from hardware.ur import frames as fr
-from hardware.ur.link import DRIVER_SILENCE_S, LinkSpec, write_package
+from hardware.ur import rtde_types as rt
+from hardware.ur.link import DRIVER_SILENCE_S, NEWS, RAW_WRENCH, LinkSpec, write_package
 from hardware.ur.realtime import make_current_thread_realtime, quiet_garbage_collector
 from hardware.ur.rtde_client import RtdeClient, RtdeProtocolError, RtdeTimeout
 
 _TIMESTAMP = struct.Struct(">d")
+_WRENCH = struct.Struct(">6d")
+#: without news, the driver still gets a package this often (health counters, liveness)
+HEARTBEAT_S = 0.02
+
+
+def _field_slices(names: list[str], types: list[str]) -> dict[str, slice]:
+    """Byte range of every field in a packed package of the recipe (names, types)."""
+    out, at = {}, 0
+    for name, t in zip(names, types, strict=True):
+        size = struct.calcsize(">" + rt.TYPE_FORMATS[t])
+        out[name] = slice(at, at + size)
+        at += size
+    return out
 
 
 def run_link(conn: Any, ticks: Any, meta: Any, raw: Any, spec: LinkSpec) -> None:
@@ -50,7 +71,7 @@ def run_link(conn: Any, ticks: Any, meta: Any, raw: Any, spec: LinkSpec) -> None
         rtde.start()
         conn.send(("ready", (version.major, version.minor, version.bugfix, version.build),
                    int(listener.getsockname()[1]), scheduling, types))
-        os.set_blocking(ticks.fileno(), False)  # never wait for the driver process
+        os.set_blocking(ticks.fileno(), False)  # never wait for the driver process (raw one-byte writes)
         _loop(conn, ticks, meta, raw, spec, rtde, listener, parent)
     except (HardwareFault, RtdeProtocolError) as exc:
         _report(conn, str(exc))
@@ -71,104 +92,184 @@ def _report(conn: Any, text: str) -> None:
 
 def _loop(conn: Any, ticks: Any, meta: Any, raw: Any, spec: LinkSpec, rtde: RtdeClient,
           listener: socket.socket, parent: int) -> None:
-    period = 1.0 / spec.frequency_hz
-    stale_s = (spec.max_missed + 1) * period
-    queue: collections.deque[tuple[bytes, bool]] = collections.deque()
-    sock: socket.socket | None = None
-    accepting = False
-    last_seq = 0
-    last_t: float | None = None
-    last_rx: float | None = None
-    driver_seen = time.monotonic()
-    packets = missed_total = frames = 0
-    max_gap = 0.0
-    while True:
+    _Loop(conn, ticks, meta, raw, spec, rtde, listener, parent).run()
+
+
+class _Loop:
+    """The link process's state and its one loop: wait for an RTDE package or a driver message,
+    whichever comes first (one ``poll`` on both). A package is copied to shared memory, the
+    driver is ticked and the script gets its keepalive; a command frame from the driver goes to
+    the script at once (the script drains every frame that arrived before its cycle, so a
+    command reaches the arm in the next controller cycle, not one package later)."""
+
+    def __init__(self, conn: Any, ticks: Any, meta: Any, raw: Any, spec: LinkSpec, rtde: RtdeClient,
+                 listener: socket.socket, parent: int) -> None:
+        self.conn, self.meta, self.raw, self.spec, self.rtde = conn, meta, raw, spec, rtde
+        self.listener, self.parent = listener, parent
+        self.ticks_fd = ticks.fileno()
+        self.period = 1.0 / spec.frequency_hz
+        self.stale_s = (spec.max_missed + 1) * self.period
+        self.queue: collections.deque[tuple[bytes, bool]] = collections.deque()  # while no script is connected
+        self.sock: socket.socket | None = None
+        self.accepting = False
+        self.last_seq = 0
+        self._keepalive = (-1, b"")
+        self.last_t: float | None = None
+        self.last_rx: float | None = None
+        self.driver_seen = time.monotonic()
+        self.packets = self.missed_total = self.frames = 0
+        self.max_gap = 0.0
+        # which packages wake the driver: all while it asks ("dense": a motion runs), else those
+        # with news (status, safety, registers), a wrench over its watch levels, and a heartbeat
+        self.dense = True
+        self.watch_force_n = self.watch_torque_nm = 0.0
+        self.last_tick_s = 0.0
+        self.last_news = b""
+        fields = _field_slices(list(spec.outputs), rtde.types)
+        if list(spec.outputs[-len(NEWS):]) != NEWS:
+            raise HardwareFault("the link's recipe must end with the news fields")
+        self.news_at = fields[NEWS[0]].start
+        self.wrench_at = fields[RAW_WRENCH if RAW_WRENCH in spec.outputs else "actual_TCP_force"].start
+
+    def run(self) -> None:
+        poller = select.poll()
+        rtde_fd, conn_fd = self.rtde.fileno(), self.conn.fileno()
+        poller.register(rtde_fd, select.POLLIN)
+        poller.register(conn_fd, select.POLLIN)
+        due = time.monotonic() + self.stale_s
+        while True:
+            if self.rtde.buffered():
+                ready = {rtde_fd}
+            else:
+                wait_ms = max(0.0, (due - time.monotonic()) * 1000.0)
+                ready = {fd for fd, _ in poller.poll(math.ceil(wait_ms))}
+            if conn_fd in ready and self._messages():
+                return
+            if rtde_fd in ready:
+                self._package()
+                due = time.monotonic() + self.stale_s
+            elif not ready and time.monotonic() >= due:
+                self._stop_robot()
+                raise HardwareFault(f"RTDE: no state from the controller for {self.stale_s * 1000:.0f} ms (more "
+                                    f"than {self.spec.max_missed} missing periods of {self.period * 1000:.0f} ms)")
+
+    # ------------------------------------------------------------------ RTDE in
+    def _package(self) -> None:
         try:
-            payload = rtde.receive_raw(stale_s)
-        except RtdeTimeout:
-            _stop_robot(sock, spec, last_seq)
-            raise HardwareFault(f"RTDE: no state from the controller for {stale_s * 1000:.0f} ms (more than "
-                                f"{spec.max_missed} missing periods of {period * 1000:.0f} ms)") from None
-        except HardwareFault:
-            _stop_robot(sock, spec, last_seq)
+            payload = self.rtde.receive_raw(self.stale_s)
+        except RtdeTimeout:  # a package cut short
+            self._stop_robot()
+            raise HardwareFault(f"RTDE: no state from the controller for {self.stale_s * 1000:.0f} ms (a package "
+                                "cut short)") from None
+        except HardwareFault:  # RtdeProtocolError (malformed), a closed connection
+            self._stop_robot()
             raise
         now = time.monotonic()
-        packets += 1
+        self.packets += 1
         (t,) = _TIMESTAMP.unpack_from(payload, 0)
-        if last_t is not None:
-            missed = round((t - last_t) / period) - 1
+        if self.last_t is not None:
+            missed = round((t - self.last_t) / self.period) - 1
             if missed > 0:
-                missed_total += missed
-            if missed > spec.max_missed:
-                _stop_robot(sock, spec, last_seq)
+                self.missed_total += missed
+            if missed > self.spec.max_missed:
+                self._stop_robot()
                 raise HardwareFault(f"RTDE: {missed} controller periods missing between packages "
-                                    f"(controller time {last_t:.3f} -> {t:.3f} s)")
-        if last_rx is not None:
-            max_gap = max(max_gap, now - last_rx)
-        last_t, last_rx = t, now
-        write_package(meta, raw, payload, now, (packets, missed_total, max_gap, frames))
-        try:
-            ticks.send_bytes(b"s")
-        except (BlockingIOError, InterruptedError):
-            pass  # the driver is behind: it reads the newest package when it catches up
-        # commands that came while waiting for this package go out with the answer to it
-        while conn.poll():
-            msg = conn.recv()
-            driver_seen = now
-            if msg[0] == "frame":
-                _, frame, motion, urgent = msg
-                if motion:  # a new motion replaces motions not sent yet
-                    queue = collections.deque(f for f in queue if not f[1])
-                if urgent:
-                    queue.appendleft((frame, motion))
-                else:
-                    queue.append((frame, motion))
-            elif msg[0] == "accept":
-                accepting, queue = True, collections.deque()
-                if sock is not None:
-                    sock.close()
-                    sock = None
-            elif msg[0] == "detach":
-                accepting, queue = False, collections.deque()
-                if sock is not None:
-                    sock.close()
-                    sock = None
-            elif msg[0] == "stop":
-                if sock is not None:
-                    sock.close()
-                return
-        if accepting and sock is None:
+                                    f"(controller time {self.last_t:.3f} -> {t:.3f} s)")
+        if self.last_rx is not None:
+            self.max_gap = max(self.max_gap, now - self.last_rx)
+        self.last_t, self.last_rx = t, now
+        write_package(self.meta, self.raw, payload, now, (self.packets, self.missed_total, self.max_gap, self.frames))
+        if self._wakes_driver(payload, now):
             try:
-                new, (peer, _) = listener.accept()
-            except BlockingIOError:
-                new = None
-            if new is not None:
-                if peer != spec.ip:  # only the configured controller may take the channel
-                    new.close()
-                else:
-                    new.setblocking(True)
-                    new.settimeout(spec.timeout_s)
-                    new.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-                    sock, accepting = new, False
-                    conn.send(("attached",))
-        if now - driver_seen > DRIVER_SILENCE_S or os.getppid() != parent:
-            if sock is not None:  # the driver hangs: stop keeping the arm alive, it brakes by itself
-                sock.close()
-                sock = None
+                os.write(self.ticks_fd, b"s")
+            except (BlockingIOError, InterruptedError):
+                pass  # the driver is behind: it reads the newest package when it catches up
+        if self.accepting and self.sock is None:
+            self._accept()
+        if now - self.driver_seen > DRIVER_SILENCE_S or os.getppid() != self.parent:
+            if self.sock is not None:  # the driver hangs: stop keeping the arm alive, it brakes by itself
+                self.sock.close()
+                self.sock = None
             raise HardwareFault(f"the driver process did not answer for {DRIVER_SILENCE_S * 1000:.0f} ms: "
                                 "stopped sending, the control script brakes the arm")
-        if sock is None:
-            continue
-        frame = queue.popleft()[0] if queue else fr.encode(spec.receive_timeout_ms, last_seq, fr.Mode.IDLE)
-        last_seq = int.from_bytes(frame[4:8], "big", signed=True)
+        if self.sock is not None:
+            self._send(self.queue.popleft()[0] if self.queue else self._idle())
+
+    def _wakes_driver(self, payload: bytes, now: float) -> bool:
+        news = payload[self.news_at:]
+        wake = self.dense or news != self.last_news or now - self.last_tick_s >= HEARTBEAT_S
+        if not wake:
+            fx, fy, fz, mx, my, mz = _WRENCH.unpack_from(payload, self.wrench_at)
+            wake = (fx * fx + fy * fy + fz * fz > self.watch_force_n ** 2
+                    or mx * mx + my * my + mz * mz > self.watch_torque_nm ** 2)
+        if wake:
+            self.last_news, self.last_tick_s = news, now
+        return wake
+
+    def _idle(self) -> bytes:
+        if self._keepalive[0] != self.last_seq:
+            self._keepalive = (self.last_seq, fr.encode(self.spec.receive_timeout_ms, self.last_seq, fr.Mode.IDLE))
+        return self._keepalive[1]
+
+    # ------------------------------------------------------------------ the driver
+    def _messages(self) -> bool:
+        """Handle every message the driver sent; True when told to stop."""
+        self.driver_seen = time.monotonic()
+        while self.conn.poll():
+            msg = self.conn.recv()
+            if msg[0] == "frame":
+                _, frame, motion, urgent = msg
+                if self.sock is not None:
+                    self._send(frame)
+                    continue
+                if motion:  # a new motion replaces motions not sent yet
+                    self.queue = collections.deque(f for f in self.queue if not f[1])
+                if urgent:
+                    self.queue.appendleft((frame, motion))
+                else:
+                    self.queue.append((frame, motion))
+            elif msg[0] == "watch":
+                _, self.dense, self.watch_force_n, self.watch_torque_nm = msg
+            elif msg[0] in ("accept", "detach"):
+                self.accepting, self.queue = msg[0] == "accept", collections.deque()
+                if self.sock is not None:
+                    self.sock.close()
+                    self.sock = None
+            elif msg[0] == "stop":
+                if self.sock is not None:
+                    self.sock.close()
+                return True
+        return False
+
+    # ------------------------------------------------------------------ the control script
+    def _accept(self) -> None:
         try:
-            sock.sendall(frame)
-            frames += 1
+            new, (peer, _) = self.listener.accept()
+        except BlockingIOError:
+            return
+        if peer != self.spec.ip:  # only the configured controller may take the channel
+            new.close()
+            return
+        new.setblocking(True)
+        new.settimeout(self.spec.timeout_s)
+        new.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.sock, self.accepting = new, False
+        self.conn.send(("attached",))
+
+    def _send(self, frame: bytes) -> None:
+        assert self.sock is not None
+        self.last_seq = int.from_bytes(frame[4:8], "big", signed=True)
+        try:
+            self.sock.sendall(frame)
+            self.frames += 1
         except OSError as exc:  # the script ended (e.g. a protective stop) or the network dropped
-            sock.close()
-            sock = None
-            conn.send(("lost", f"command channel to the control script lost ({exc}); "
-                               "the robot brakes by its receive timeout"))
+            self.sock.close()
+            self.sock = None
+            self.conn.send(("lost", f"command channel to the control script lost ({exc}); "
+                                    "the robot brakes by its receive timeout"))
+
+    def _stop_robot(self) -> None:
+        _stop_robot(self.sock, self.spec, self.last_seq)
 
 
 def _stop_robot(sock: socket.socket | None, spec: LinkSpec, last_seq: int) -> None:

@@ -157,6 +157,9 @@ class UrRobot(Robot):
         return self._fault
 
     def state(self) -> RobotState:
+        link = self.session.link
+        if link is not None:
+            link.refresh()  # the newest package, even between those that wake the link thread
         with self._lock:
             s = self._last
             if s is None:
@@ -312,7 +315,7 @@ class UrRobot(Robot):
 
     def _enqueue(self, mode: fr.Mode, params: list[float], motion: bool, urgent: bool = False) -> int:
         """Encode a frame (the only place frames are made) and hand it to the link process,
-        which sends it with the answer to the next RTDE package. Returns its sequence number."""
+        which sends it to the control script at once. Returns its sequence number."""
         with self._lock:
             if self._fault:
                 raise HardwareFault(f"the robot is faulted: {self._fault}")
@@ -323,6 +326,8 @@ class UrRobot(Robot):
             if link is None or not link.alive:
                 self._queue.append((self._seq, frame, motion))  # kept (tests read it); nothing to send to
             else:
+                if motion:
+                    link.watch(True, 0.0, 0.0)  # every package from now on: the motion is watched
                 link.send(frame, motion, urgent)
             return self._seq
 
@@ -346,7 +351,22 @@ class UrRobot(Robot):
             self._progress(s)
             if self._fault is None and not self._controller_ps:
                 self._limits_check(s)
+            self._set_watch()
             return None  # frames went to the link process when they were made
+
+    def _set_watch(self) -> None:
+        """Tell the link which packages must wake the driver: all while a motion runs (guard,
+        braking distance, progress) or the F/T is external; else those whose raw |F| / |M|
+        could exceed the limits once this driver's F/T offsets are taken off (norms, so any
+        frame), with 10% margin. Caller holds the lock."""
+        link = self.session.link
+        if link is None:
+            return
+        dense = self._status is MotionStatus.MOVING or self.config.ft_source == "external"
+        offset = self._interim_offset if self._interim_offset is not None else self._pc_offset
+        f_off, m_off = float(np.linalg.norm(offset[:3])), float(np.linalg.norm(offset[3:]))
+        link.watch(dense, max(0.0, 0.9 * (self._limits.max_force_n - f_off)),
+                   max(0.0, 0.9 * (self._limits.max_torque_nm - m_off)))
 
     def _safety(self, s: Sample) -> None:
         if (s.safety_bits & _ESTOP_BITS or s.safety_mode in (6, 7)) and self._fault is None:

@@ -54,6 +54,7 @@ class RtdeClient:
         self.recipe_id = 0
         self._packer: struct.Struct | None = None
         self._buf = bytearray()
+        self._timeout_set: float | None = None
         self.messages: list[str] = []
 
     def connect(self) -> ControllerVersion:
@@ -113,6 +114,18 @@ class RtdeClient:
                 continue
             raise RtdeProtocolError(f"RTDE: unexpected package {cmd} while streaming")
 
+    def buffered(self) -> bool:
+        """Whether a whole package is already in the receive buffer (so a ``poll`` on the
+        socket would not say so)."""
+        if len(self._buf) < 3:
+            return False
+        size, _ = rt.HEADER.unpack_from(self._buf, 0)
+        return len(self._buf) >= size
+
+    def fileno(self) -> int:
+        assert self.sock is not None
+        return self.sock.fileno()
+
     def close(self) -> None:
         if self.sock is not None:
             try:
@@ -137,28 +150,39 @@ class RtdeClient:
             self.messages.append(_text_message(reply))
 
     def _next_package(self, timeout_s: float) -> tuple[int, bytes]:
-        head = self._read(3, timeout_s)
-        size, cmd = rt.HEADER.unpack(head)
-        if size < 3 or cmd not in rt.COMMANDS:
-            raise RtdeProtocolError(f"RTDE: malformed package header (size {size}, command {cmd})")
-        return cmd, self._read(size - 3, timeout_s)
+        buf = self._buf
+        while True:  # one recv per package in the usual case: the header and body come together
+            if len(buf) >= 3:
+                size, cmd = rt.HEADER.unpack_from(buf, 0)
+                if size < 3 or cmd not in rt.COMMANDS:
+                    raise RtdeProtocolError(f"RTDE: malformed package header (size {size}, command {cmd})")
+                if len(buf) >= size:
+                    payload = bytes(buf[3:size])
+                    del buf[:size]
+                    return cmd, payload
+            self._fill(timeout_s)
 
     def _read(self, n: int, timeout_s: float) -> bytes:
-        assert self.sock is not None
         while len(self._buf) < n:
-            self.sock.settimeout(timeout_s)
-            try:
-                chunk = self.sock.recv(65536)
-            except TimeoutError:
-                raise RtdeTimeout(f"RTDE: no data for {timeout_s * 1000:.0f} ms") from None
-            except OSError as exc:
-                raise HardwareFault(f"RTDE: connection error: {exc}") from None
-            if not chunk:
-                raise HardwareFault("RTDE: the controller closed the connection")
-            self._buf += chunk
+            self._fill(timeout_s)
         out = bytes(self._buf[:n])
         del self._buf[:n]
         return out
+
+    def _fill(self, timeout_s: float) -> None:
+        assert self.sock is not None
+        if timeout_s != self._timeout_set:
+            self.sock.settimeout(timeout_s)
+            self._timeout_set = timeout_s
+        try:
+            chunk = self.sock.recv(65536)
+        except TimeoutError:
+            raise RtdeTimeout(f"RTDE: no data for {timeout_s * 1000:.0f} ms") from None
+        except OSError as exc:
+            raise HardwareFault(f"RTDE: connection error: {exc}") from None
+        if not chunk:
+            raise HardwareFault("RTDE: the controller closed the connection")
+        self._buf += chunk
 
 
 def _text_message(payload: bytes) -> str:

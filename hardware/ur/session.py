@@ -21,7 +21,7 @@ from hardware.errors import ConfigError, HardwareFault
 from hardware.ur import rtde_types as rt
 from hardware.ur.config import UrConfig
 from hardware.ur.dashboard import DashboardClient
-from hardware.ur.link import OUTPUTS, RAW_WRENCH, Link, LinkSpec, Sample
+from hardware.ur.link import Link, LinkSpec, Sample, recipe
 from hardware.ur.rtde_client import ControllerVersion, RtdeClient
 from hardware.ur.script import render
 from hardware.ur.secondary import MessageReader, send_script
@@ -103,7 +103,7 @@ class Session:
         self.frequency_hz = min(c.frequency_hz or native, native)
         if c.ft_source == "raw_wrench" and not v.at_least(5, 9):
             raise ConfigError(f"ft_source raw_wrench needs ft_raw_wrench (PolyScope 5.9+), controller {v}")
-        outputs = tuple(OUTPUTS) + ((RAW_WRENCH,) if c.ft_source == "raw_wrench" else ())
+        outputs = recipe(c.ft_source == "raw_wrench")
         self.messages = MessageReader(self.ip, c.primary_port, t)
         self.pc_address = c.pc_address or local_address_towards(self.ip)
         spec = LinkSpec(self.ip, c.rtde_port, self.frequency_hz, outputs, self.pc_address, c.reverse_port,

@@ -35,7 +35,10 @@ FREEDRIVE_GAIN_MPS_PER_N = 0.01
 
 
 class _Socket:
-    """A client socket of the program, read by a background thread into a buffer."""
+    """A client socket of the program. A background thread only connects; reads happen in the
+    controller's own cycle (:meth:`take` drains the kernel's buffer without blocking), as on a
+    controller whose interpreter services its sockets: a frame that arrived before the cycle
+    started is seen in that cycle, whatever other threads of this process are doing."""
 
     def __init__(self) -> None:
         self.sock: socket.socket | None = None
@@ -47,30 +50,34 @@ class _Socket:
 
     def connect(self, host: str, port: int, source: str) -> None:
         try:
-            self.sock = socket.create_connection((host, port), timeout=2.0, source_address=(source, 0))
-            self.sock.settimeout(0.5)
-            self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self.connect_result = True
+            sock = socket.create_connection((host, port), timeout=2.0, source_address=(source, 0))
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            sock.setblocking(False)
         except OSError:
             self.connect_result = False
             self.closed = True
             return
-        while not self.closed:
+        self.sock = sock
+        self.connect_result = True
+
+    def _pull(self) -> None:
+        """Move what the kernel holds into ``arrivals`` (never blocks; caller holds the lock)."""
+        while self.sock is not None and not self.closed:
             try:
                 data = self.sock.recv(65536)
-            except TimeoutError:
-                continue
+            except (BlockingIOError, InterruptedError):
+                return
             except OSError:
                 data = b""
             if not data:
                 self.closed = True
-                break
-            with self.lock:
-                self.arrivals.append((time.monotonic(), data))
+                return
+            self.arrivals.append((time.monotonic(), data))
 
     def take(self, n: int, latency_s: float = 0.0) -> bytes | None:
         """``n`` bytes that arrived at least ``latency_s`` ago, or None."""
         with self.lock:
+            self._pull()
             due = time.monotonic() - latency_s
             while self.arrivals and self.arrivals[0][0] <= due:
                 self.buf += self.arrivals.popleft()[1]
