@@ -1,19 +1,25 @@
-"""UR5 kinematics with pinocchio: forward kinematics, Jacobian, damped-least-squares IK.
+"""UR kinematics with pinocchio: forward kinematics, Jacobian, damped-least-squares IK.
+
+Models: ``ur5`` (CB3) from example-robot-data's URDF (meshes, limits: the simulated cell's
+arm), ``ur5e`` built from Universal Robots' published DH parameters (:data:`UR_DH`; a
+kinematic model: no inertias). A test checks the DH builder against the UR5 URDF.
 
 Frames: ``base`` is the UR controller's base frame (the URDF link ``base``, z up, rotated
-180 deg about z from ``base_link``); ``flange`` is ``tool0``; ``tcp`` is ``flange`` moved by a
-constant ``tcp2flange`` (the plug tip). All poses are 4x4 matrices in metres.
+180 deg about z from ``base_link``; the DH frame 0); ``flange`` is ``tool0``; ``tcp`` is
+``flange`` moved by a constant ``tcp2flange`` (the plug tip). All poses are 4x4 matrices in
+metres.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from hardware.assets import ur5_urdf_path
+from hardware.assets import ur5_urdf_path, write_cached
 from hardware.errors import UnreachableError
 from hardware.transforms import FloatArray, invert
 
@@ -29,6 +35,77 @@ JOINT_NAMES = (
     "wrist_2_joint",
     "wrist_3_joint",
 )
+
+
+@dataclass(frozen=True)
+class DhParameters:
+    """Standard DH parameters of a UR arm (Universal Robots' table), metres and rad:
+    ``T_i = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``; frame 0 is the controller's ``base``,
+    frame 6 its ``tool0``."""
+
+    d_m: tuple[float, ...]
+    a_m: tuple[float, ...]
+    alpha_rad: tuple[float, ...]
+
+
+_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
+#: Universal Robots' DH tables ("DH parameters for calculations of kinematics and dynamics")
+UR_DH = {
+    "ur5": DhParameters((0.089159, 0.0, 0.0, 0.10915, 0.09465, 0.0823), (0.0, -0.425, -0.39225, 0.0, 0.0, 0.0), _ALPHA),
+    "ur5e": DhParameters((0.1625, 0.0, 0.0, 0.1333, 0.0997, 0.0996), (0.0, -0.425, -0.3922, 0.0, 0.0, 0.0), _ALPHA),
+}
+#: the models :class:`Ur5Kinematics` builds
+ROBOT_MODELS = ("ur5", "ur5e")
+_UR5E_SPEED_RADPS = math.pi  # 180 deg/s on every joint (UR5e datasheet)
+_UR5E_TORQUE_NM = (150.0, 150.0, 150.0, 28.0, 28.0, 28.0)
+
+
+def model_from_dh(dh: DhParameters, speed_radps: float, torque_nm: tuple[float, ...]) -> pin.Model:
+    """A pinocchio model of a 6R arm from DH parameters: joints named as the UR URDF's, frames
+    ``base`` (the universe) and ``tool0``; joint limits as UR's (+-2 pi, the elbow +-pi)."""
+    model = pin.Model()
+    parent, placement = 0, pin.SE3.Identity()
+    for i, name in enumerate(JOINT_NAMES):
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, name,
+                                np.array([torque_nm[i]]), np.array([speed_radps]),
+                                np.array([UR5_JOINT_LIMITS_RAD[i][0]]), np.array([UR5_JOINT_LIMITS_RAD[i][1]]))
+        model.appendBodyToJoint(parent, pin.Inertia.Zero(), pin.SE3.Identity())
+        rx = pin.SE3(pin.utils.rotate("x", dh.alpha_rad[i]), np.zeros(3))
+        placement = pin.SE3(np.eye(3), np.array([dh.a_m[i], 0.0, dh.d_m[i]])) * rx
+    model.addFrame(pin.Frame("base", 0, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    model.addFrame(pin.Frame("tool0", parent, 0, placement, pin.FrameType.OP_FRAME))
+    return model
+
+
+def dh_urdf(robot_model: str) -> Path:
+    """A URDF of ``robot_model``'s DH chain for the 3D view (cylinders for the links, joints
+    named as UR's; root link ``base``, last link ``tool0``), written once into the cache dir."""
+    dh = UR_DH[robot_model]
+    links, joints = ['<link name="base"/>'], []
+    parent, origin = "base", (0.0, 0.0, 0.0, 0.0)  # x, y, z, roll of the joint in its parent
+    for i, name in enumerate(JOINT_NAMES):
+        child = name.replace("_joint", "_link")
+        seg = np.array([dh.a_m[i], 0.0, dh.d_m[i]])  # to the next joint, in this link's frame
+        length = float(np.linalg.norm(seg))
+        visual = '<visual><geometry><cylinder radius="0.045" length="0.12"/></geometry></visual>'
+        if length > 1e-6:
+            axis = seg / length
+            pitch = math.atan2(axis[0], axis[2])  # a cylinder's z turned onto the segment (in x-z)
+            mid = seg / 2
+            visual += (f'<visual><origin xyz="{mid[0]:.6f} 0 {mid[2]:.6f}" rpy="0 {pitch:.6f} 0"/>'
+                       f'<geometry><cylinder radius="0.035" length="{length:.6f}"/></geometry></visual>')
+        links.append(f'<link name="{child}">{visual}</link>')
+        lo, hi = UR5_JOINT_LIMITS_RAD[i]
+        joints.append(f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+                      f'<origin xyz="{origin[0]:.9f} {origin[1]:.9f} {origin[2]:.9f}" rpy="{origin[3]:.9f} 0 0"/>'
+                      f'<axis xyz="0 0 1"/><limit lower="{lo:.6f}" upper="{hi:.6f}" effort="150" velocity="3.14"/>'
+                      '</joint>')
+        parent, origin = child, (dh.a_m[i], 0.0, dh.d_m[i], dh.alpha_rad[i])
+    links.append('<link name="tool0"/>')
+    joints.append(f'<joint name="flange_fixed" type="fixed"><parent link="{parent}"/><child link="tool0"/>'
+                  f'<origin xyz="{origin[0]:.9f} {origin[1]:.9f} {origin[2]:.9f}" rpy="{origin[3]:.9f} 0 0"/></joint>')
+    text = f'<?xml version="1.0"?>\n<robot name="{robot_model}">{"".join(links)}{"".join(joints)}</robot>\n'
+    return write_cached(f"{robot_model}-dh", ".urdf", text.encode())
 
 
 @dataclass(frozen=True)
@@ -49,11 +126,13 @@ class IkResult:
 
 
 class Ur5Kinematics:
-    """Pinocchio model of the UR5 (example-robot-data ``ur5_robot.urdf``) plus a TCP frame.
+    """Pinocchio model of a UR arm plus a TCP frame: the UR5 (example-robot-data
+    ``ur5_robot.urdf``) or the UR5e (UR's DH table).
 
     Args:
         tcp2flange: pose of the TCP in the flange frame, shape (4, 4), metres.
-        q_min_rad, q_max_rad: joint limits used by IK, rad, shape (6,); default the URDF's.
+        q_min_rad, q_max_rad: joint limits used by IK, rad, shape (6,); default the model's.
+        robot_model: ``"ur5"`` or ``"ur5e"`` (:data:`ROBOT_MODELS`).
     """
 
     def __init__(
@@ -61,8 +140,15 @@ class Ur5Kinematics:
         tcp2flange: FloatArray | None = None,
         q_min_rad: FloatArray | None = None,
         q_max_rad: FloatArray | None = None,
+        robot_model: str = "ur5",
     ) -> None:
-        self.model = pin.buildModelFromUrdf(str(ur5_urdf_path()))
+        if robot_model not in ROBOT_MODELS:
+            raise ValueError(f"robot_model: expected one of {', '.join(ROBOT_MODELS)}, got {robot_model!r}")
+        self.robot_model = robot_model
+        if robot_model == "ur5":
+            self.model = pin.buildModelFromUrdf(str(ur5_urdf_path()))
+        else:
+            self.model = model_from_dh(UR_DH[robot_model], _UR5E_SPEED_RADPS, _UR5E_TORQUE_NM)
         self.data = self.model.createData()
         self.tcp2flange = np.eye(4) if tcp2flange is None else np.asarray(tcp2flange, float)
         self._flange_id = self.model.getFrameId("tool0")

@@ -29,6 +29,8 @@ class UrConfig:
         payload_kg, payload_cog_m: the payload set on the controller at connect.
         ft_source: ``tcp_force`` | ``raw_wrench`` | ``external`` (see :mod:`hardware.ur.ft`).
         kinematics_tolerance_m: the model's TCP must match the controller's within this.
+        robot_model: the arm's kinematic model, ``ur5`` (CB3) or ``ur5e`` (e-Series); checked
+            against the controller's TCP at connect.
         connect_attempts, backoff_s: connection attempts (1 = no retry) and the first backoff.
         rt_priority: SCHED_FIFO priority of the link thread (0: normal scheduling).
     """
@@ -50,6 +52,7 @@ class UrConfig:
     payload_cog_m: tuple[float, float, float] = (0.0, 0.0, 0.1)
     ft_source: str = "tcp_force"
     kinematics_tolerance_m: float = 0.005
+    robot_model: str = "ur5"
     connect_attempts: int = 1
     backoff_s: float = 0.5
     rt_priority: int = 0

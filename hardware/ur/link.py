@@ -107,7 +107,7 @@ class Decoder:
     def __init__(self, types: list[str], names: list[str]) -> None:
         self.packer = rt.struct_of(types)
         self.size = self.packer.size
-        self.index: dict[str, int | slice] = {}
+        self.index: dict[str, Any] = {}  # name -> flat index (int) or slice
         i = 0
         for name, t in zip(names, types, strict=True):
             n = _COUNTS.get(t, 1)
@@ -116,7 +116,7 @@ class Decoder:
         self.raw = RAW_WRENCH in names
 
     def __call__(self, data: bytes, received_s: float) -> Sample:
-        flat = self.packer.unpack(data)
+        flat: tuple[Any, ...] = self.packer.unpack(data)
         arr = np.array(flat, dtype=np.float64)
         ix = self.index
         return Sample(

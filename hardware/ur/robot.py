@@ -28,7 +28,7 @@ import numpy as np
 from hardware import limits as lim
 from hardware.errors import HardwareFault, LimitViolation
 from hardware.interface import CameraFrame, CameraIntrinsics, MotionStatus, Robot, RobotState, SafetyLimits, StopCause
-from hardware.kinematics import Ur5Kinematics
+from hardware.kinematics import ROBOT_MODELS, Ur5Kinematics
 from hardware.motion import MotionEngine
 from hardware.transforms import FloatArray
 from hardware.ur import frames as fr
@@ -50,7 +50,7 @@ class UrRobot(Robot):
     def __init__(self, config: UrConfig, limits: SafetyLimits, camera: Any = None, ft_sensor: Any = None) -> None:
         self.config = config
         self._limits = limits
-        self.kinematics = Ur5Kinematics(config.tcp2flange)
+        self.kinematics = Ur5Kinematics(config.tcp2flange, robot_model=config.robot_model)
         self.camera = camera
         self.ft_sensor = ft_sensor
         self.session = Session(config, self._on_sample, self._on_link_fault, limits.max_tcp_accel_mps2)
@@ -114,18 +114,28 @@ class UrRobot(Robot):
         raise HardwareFault(f"the control script did not acknowledge command {seq} within {timeout_s:g} s")
 
     def _check_kinematics(self) -> None:
-        """The UR5 model with the configured TCP must put the TCP where the controller does."""
+        """The configured model (UR5 or UR5e) with the configured TCP must put the TCP where
+        the controller does; when it does not, the message says whether another model fits."""
         time.sleep(3 * self.session.period_s)
         with self._lock:
             s = self._last
         assert s is not None
-        model = self.kinematics.tcp2base(s.q)
-        err = float(np.linalg.norm(model[:3, 3] - s.tcp[:3]))
-        if err > self.config.kinematics_tolerance_m:
-            raise HardwareFault(
-                f"kinematics check: the driver's UR5 model puts the TCP {err * 1000:.1f} mm from where the controller "
-                f"reports it (tolerance {self.config.kinematics_tolerance_m * 1000:.1f} mm): wrong robot model "
-                "(the driver models a UR5) or a TCP that differs from robot.settings.ur.tcp")
+        err = self._model_error(self.kinematics, s)
+        if err <= self.config.kinematics_tolerance_m:
+            return
+        name = self.config.robot_model
+        fits = [m for m in ROBOT_MODELS if m != name
+                and self._model_error(Ur5Kinematics(self.config.tcp2flange, robot_model=m), s)
+                <= self.config.kinematics_tolerance_m]
+        hint = (f"the {fits[0].upper()} model fits: set robot.settings.ur.robot_model: {fits[0]}" if fits else
+                "no model fits with this TCP: check robot.settings.ur.tcp against the TCP on the controller")
+        raise HardwareFault(
+            f"kinematics check: the driver's {name.upper()} model puts the TCP {err * 1000:.1f} mm from where the "
+            f"controller reports it (tolerance {self.config.kinematics_tolerance_m * 1000:.1f} mm); {hint}")
+
+    @staticmethod
+    def _model_error(kinematics: Ur5Kinematics, s: Sample) -> float:
+        return float(np.linalg.norm(kinematics.tcp2base(s.q)[:3, 3] - s.tcp[:3]))
 
     def close(self) -> None:
         """End the control script cleanly, close every connection. Idempotent."""

@@ -10,7 +10,7 @@ from executive import telemetry as tm
 from executive.mission import LimitsSpec
 from hardware.assets import robot_data_share_dir, ur5_urdf_for_pybullet
 from hardware.interface import RobotState, SafetyLimits
-from hardware.kinematics import JOINT_NAMES
+from hardware.kinematics import JOINT_NAMES, dh_urdf
 
 ROBOT_ENTITY = "world/robot"
 MAKE_SAFE_DT_S = 0.008
@@ -31,13 +31,20 @@ def safety_limits(spec: LimitsSpec) -> SafetyLimits:
     )
 
 
-def robot_model_records(limits: SafetyLimits) -> list[tm.Record]:
-    """Static records: the UR5 URDF and the workspace box."""
+_BASE_LINK2BASE = np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def robot_model_records(limits: SafetyLimits, robot_model: str = "ur5") -> list[tm.Record]:
+    """Static records: the arm's URDF (the UR5's meshes; other models their DH chain) and the
+    workspace box."""
     lo, hi = np.asarray(limits.workspace_min_m), np.asarray(limits.workspace_max_m)
     box2world = np.eye(4)
     box2world[:3, 3] = (lo + hi) / 2
     return [
-        tm.RobotModel(ROBOT_ENTITY, str(ur5_urdf_for_pybullet()), str(robot_data_share_dir())),
+        # the UR5 URDF's root (base_link) is the controller's base turned 180 deg about z; the
+        # DH chain's root is the controller's base itself. Poses are logged in base.
+        tm.RobotModel(ROBOT_ENTITY, str(ur5_urdf_for_pybullet()), str(robot_data_share_dir()), _BASE_LINK2BASE)
+        if robot_model == "ur5" else tm.RobotModel(ROBOT_ENTITY, str(dh_urdf(robot_model))),
         tm.Box3D("world/workspace", tuple((hi - lo) / 2), box2world, color_rgb=(60, 60, 70)),
     ]
 

@@ -83,6 +83,8 @@ class UrSettings(StrictModel):
     connect_attempts: int = Field(1, ge=1, le=10, description="connection attempts (backoff doubles from 0.5 s)")
     speed_scale: float = Field(1.0, ge=0.05, le=1.0, description="scales every speed and acceleration (first runs)")
     rt_priority: int = Field(10, ge=0, le=99, description="SCHED_FIFO priority of the driver's link process (0: off)")
+    robot_model: Literal["ur5", "ur5e"] = Field(
+        "ur5", description="the arm's kinematic model: ur5 (CB3) or ur5e (e-Series); checked against the controller")
     tcp: UrTcpSettings = Field(default_factory=UrTcpSettings, description="TCP set on the controller")
     payload: UrPayloadSettings = Field(default_factory=UrPayloadSettings, description="payload set on the controller")
     camera: UrCameraSettings = Field(default_factory=UrCameraSettings, description="wrist camera")
@@ -115,7 +117,7 @@ def driver_config(s: UrSettings) -> UrConfig:
         max_missed_periods=s.max_missed_periods, speed_scale=s.speed_scale,
         tcp2flange=pose_from_pos_rotvec(s.tcp.translation_m, s.tcp.rotvec_rad), payload_kg=s.payload.mass_kg,
         payload_cog_m=s.payload.cog_m, ft_source=s.ft.source, connect_attempts=s.connect_attempts,
-        rt_priority=s.rt_priority)
+        rt_priority=s.rt_priority, robot_model=s.robot_model)
 
 
 def camera_source(s: UrSettings) -> CameraSource | None:
@@ -258,7 +260,7 @@ class UrBackend:
         return out
 
     def static_telemetry(self) -> Sequence[tm.Record]:
-        return robot_model_records(self.limits)
+        return robot_model_records(self.limits, self.settings.robot_model)
 
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {"controller": str(self.robot.session.version), "host": self.settings.host,

@@ -93,3 +93,42 @@ def test_pinocchio_fk_agrees_with_pybullet_links(kin: Ur5Kinematics) -> None:
                 assert err_pos < 1e-6 and err_rot < 1e-6, (link, err_pos, err_rot)
     finally:
         p.disconnect(cid)
+
+
+def test_the_dh_builder_reproduces_the_ur5_urdf() -> None:
+    """UR's DH table for the UR5 and example-robot-data's URDF agree to 1e-9 m: the builder that
+    makes the UR5e (no URDF ships) is right."""
+    import pinocchio as pin
+
+    from hardware.kinematics import UR_DH, model_from_dh
+
+    model = model_from_dh(UR_DH["ur5"], 3.15, (150.0,) * 6)
+    data = model.createData()
+    urdf = Ur5Kinematics()
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q = rng.uniform(-3.0, 3.0, 6)
+        pin.framesForwardKinematics(model, data, q)
+        assert np.abs(data.oMf[model.getFrameId("tool0")].homogeneous - urdf.flange2base(q)).max() < 1e-9
+
+
+def test_ur5e_model_matches_universal_robots_figures() -> None:
+    """At zero joints a UR5e's tool flange is at (a2 + a3, -(d4 + d6), d1 - d5) = (-817.2,
+    -232.9, 62.8) mm in base (UR's DH table); IK round trips; the view's URDF has the same chain."""
+    import pinocchio as pin
+
+    from hardware.kinematics import dh_urdf
+
+    k = Ur5Kinematics(translation(z_m=0.2), robot_model="ur5e")
+    assert np.allclose(k.flange2base(np.zeros(6))[:3, 3], [-0.8172, -0.2329, 0.0628], atol=1e-9)
+    assert not np.allclose(k.flange2base(HOME), Ur5Kinematics().flange2base(HOME), atol=0.005)
+    target = k.tcp2base(HOME + 0.1)
+    sol = k.ik(target, HOME)
+    assert pose_error(k.tcp2base(sol.q_rad), target)[0] < 1e-6
+    view = pin.buildModelFromUrdf(str(dh_urdf("ur5e")))
+    data = view.createData()
+    q = HOME + 0.3
+    pin.framesForwardKinematics(view, data, q)
+    assert np.abs(data.oMf[view.getFrameId("tool0")].homogeneous - k.flange2base(q)).max() < 1e-8
+    with pytest.raises(ValueError, match="robot_model"):
+        Ur5Kinematics(robot_model="ur10")

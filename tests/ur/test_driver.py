@@ -46,6 +46,20 @@ def test_connect_says_exactly_what_is_missing(args: tuple[str, ...], words: list
         emu.stop()
 
 
+def test_the_wrong_arm_model_is_refused_at_connect_naming_the_one_that_fits():
+    """The emulator is a UR5: a driver set up for a UR5e does not move and says to set ur5."""
+    emu = start_emulator("--frequency", TEST_HZ)
+    try:
+        robot = UrRobot(driver_config(emu, robot_model="ur5e"), SafetyLimits())
+        with pytest.raises(HardwareFault) as err:
+            robot.connect()
+        text = str(err.value)
+        assert "UR5E model puts the TCP" in text and "robot_model: ur5" in text, text
+        robot.close()
+    finally:
+        emu.stop()
+
+
 def test_moves_reach_their_targets_and_report_done(robot: UrRobot):
     s0 = robot.state()
     q = s0.q_rad + np.array([0.08, 0, 0, 0, 0, 0])

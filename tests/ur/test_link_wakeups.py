@@ -1,0 +1,122 @@
+"""Which RTDE packages wake the driver's thread: every one while a motion runs; at rest only
+those with news (status, safety, the script's registers), a wrench near the limits, or the
+heartbeat; ``state()`` still reads the newest package. Unit tests of the link process's
+decision on packed packages, and one over real sockets."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+
+from hardware.interface import SafetyLimits
+from hardware.ur import link_process as lp
+from hardware.ur import rtde_types as rt
+from hardware.ur.link import NEWS, Decoder, LinkSpec, recipe
+from hardware.ur.robot import UrRobot
+from tests.ur.conftest import driver_config, start_emulator
+
+
+class _Rtde:
+    def __init__(self, types: list[str]) -> None:
+        self.types = types
+
+
+def _loop(raw_wrench: bool = False) -> tuple[Any, list[str], list[str]]:
+    names = list(recipe(raw_wrench))
+    types = [rt.OUTPUTS[n] if n in rt.OUTPUTS else ("DOUBLE" if "double" in n else "INT32") for n in names]
+    spec = LinkSpec("127.0.0.1", 30004, 500.0, tuple(names), "127.0.0.1", 0, 3, 1.0, 20, 1.0, 0)
+    loop = lp._Loop(None, _Ticks(), None, None, spec, _Rtde(types), None, 0)  # type: ignore[arg-type]
+    loop.dense = False
+    loop.watch_force_n, loop.watch_torque_nm = 100.0, 10.0
+    return loop, names, types
+
+
+class _Ticks:
+    def fileno(self) -> int:
+        return -1
+
+
+def _package(names: list[str], types: list[str], **values: Any) -> bytes:
+    vals = []
+    for n, t in zip(names, types, strict=True):
+        v = values.get(n, 0.0 if t in ("DOUBLE",) or t.startswith("VECTOR6D") else 0)
+        if t == "VECTOR6D" and not isinstance(v, (list, tuple)):
+            v = [float(v)] * 6
+        vals.append(tuple(v) if t.startswith("VECTOR") else v)
+    return rt.struct_of(types).pack(*rt.flatten(types, vals))
+
+
+def test_news_fields_close_the_recipe_and_decode_back():
+    names = list(recipe(raw_wrench=True))
+    assert names[-len(NEWS):] == NEWS and "ft_raw_wrench" in names and names[0] == "timestamp"
+    _, names, types = _loop(raw_wrench=True)
+    data = _package(names, types, timestamp=2.5, actual_q=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6], safety_mode=3,
+                    output_int_register_24=7, output_double_register_24=12.5, ft_raw_wrench=[1, 2, 3, 4, 5, 6])
+    s = Decoder(types, names)(data, 9.0)
+    assert s.time_s == 2.5 and s.received_s == 9.0 and s.safety_mode == 3 and s.ack_seq == 7
+    assert s.guard_force_n == 12.5 and np.allclose(s.q, [0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    assert s.raw_wrench is not None and np.allclose(s.raw_wrench, [1, 2, 3, 4, 5, 6])
+
+
+def test_at_rest_only_news_a_high_wrench_or_the_heartbeat_wake_the_driver():
+    loop, names, types = _loop()
+    quiet = _package(names, types, actual_TCP_force=[1.0, 0, 0, 0, 0, 0])
+    assert loop._wakes_driver(quiet, 10.0)  # first package: news (nothing seen yet)
+    # the same status, a small wrench, 2 ms later: asleep
+    assert not loop._wakes_driver(quiet, 10.002)
+    assert not loop._wakes_driver(_package(names, types, actual_TCP_force=[60.0, 0, 0, 0, 0, 0]), 10.004)
+    # a safety change (protective stop): at once
+    assert loop._wakes_driver(_package(names, types, safety_mode=3), 10.006)
+    assert loop._wakes_driver(quiet, 10.008)  # and its end
+    # |F| over the watch level (100 N), in any direction; |M| over 10 N m
+    assert loop._wakes_driver(_package(names, types, actual_TCP_force=[0, -80.0, 70.0, 0, 0, 0]), 10.010)
+    assert loop._wakes_driver(_package(names, types, actual_TCP_force=[0, 0, 0, 8.0, 0, -8.0]), 10.012)
+    assert not loop._wakes_driver(quiet, 10.014)
+    # the script acknowledging a command (register 24)
+    assert loop._wakes_driver(_package(names, types, output_int_register_24=5), 10.016)
+    # nothing new for the heartbeat period: a heartbeat
+    same = _package(names, types, output_int_register_24=5)
+    assert not loop._wakes_driver(same, 10.018)
+    assert loop._wakes_driver(same, 10.0161 + lp.HEARTBEAT_S)
+    loop.dense = True  # a motion runs: every package
+    assert loop._wakes_driver(same, 10.040) and loop._wakes_driver(same, 10.042)
+
+
+@pytest.mark.sim
+@pytest.mark.realtime
+def test_at_rest_the_driver_wakes_rarely_yet_reads_the_newest_state():
+    emu = start_emulator("--frequency", "500")
+    robot = UrRobot(driver_config(emu), SafetyLimits())
+    try:
+        robot.connect()
+        time.sleep(0.3)
+        calls: list[float] = []
+        link = robot.session.link
+        assert link is not None
+        hook = link.hook
+
+        def counting(s: Any) -> Any:
+            calls.append(s.time_s)
+            return hook(s)
+
+        link.hook = counting
+        times = []
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 1.0:
+            times.append(robot.state().time_s)
+            time.sleep(0.008)
+        window = time.monotonic() - t0
+        woken = len(calls) - len(times)  # the hook also runs for the packages state() read
+        # 500 packages a second; at rest the link thread sees the 50 Hz heartbeat, not all of them
+        assert woken < 0.3 * 500 * window, (woken, window)
+        # every state() read a package newer than the last (the controller clock advances 8 ms)
+        steps = np.diff(times)
+        assert (steps > 0).mean() > 0.9, steps
+        assert calls == sorted(calls)  # the hook sees packages in order, each once
+        assert len(set(calls)) == len(calls)
+    finally:
+        robot.close()
+        emu.stop()
