@@ -4,8 +4,10 @@
 - Command-to-motion latency in control periods: from a ``move_velocity`` call to the first
   RTDE package whose ``target_q`` moved (queued -> next package -> script -> controller).
 - Command acknowledgement latency (the script's register 24) in control periods.
-- The driver's CPU use (its process and its link process) as a fraction of one core, and the
-  same for an idle Python process sleeping in the same loop (the baseline). Target < 10%.
+- The driver's CPU use (its process and its link process) as a fraction of one core, at rest
+  (a consumer reading the state at 125 Hz) and during a velocity motion (every package then
+  wakes the driver's checks), and the same for an idle Python process sleeping in the same
+  loop (the baseline). Target < 10%.
 
 Run: ``python tests/benchmarks/bench_ur.py [--quick]`` (or ``make bench``).
 """
@@ -80,6 +82,28 @@ def _latency_periods(robot: UrRobot, trials: int) -> tuple[list[float], list[flo
     return motion, acks
 
 
+def _cpu_moving(robot: UrRobot, procs: list[psutil.Process], window_s: float) -> float:
+    """CPU fraction while the arm moves up and down at 10 mm/s (0.5 s each way)."""
+    c0, w0 = _cpu(procs), time.monotonic()
+    sign = 1.0
+    while time.monotonic() - w0 < window_s and not robot.fault:
+        try:
+            robot.move_velocity(np.array([0.0, 0.0, 0.01 * sign, 0, 0, 0]), 0.5)
+        except HardwareFault:
+            break
+        t1 = time.monotonic()
+        while time.monotonic() - t1 < 0.5:
+            robot.state()
+            time.sleep(0.008)
+        sign = -sign
+    wall = time.monotonic() - w0
+    out = (_cpu(procs) - c0) / wall
+    if not robot.fault:
+        robot.stop()
+        time.sleep(0.3)
+    return out
+
+
 def measure(quick: bool = False) -> dict[str, float]:
     window_s = 2.0 if quick else 10.0
     trials = 5 if quick else 20
@@ -102,6 +126,7 @@ def measure(quick: bool = False) -> dict[str, float]:
         cpu_link = (_cpu(procs[1:]) - c_link0) / wall
         packets = link.health.packets - p0
         missed = link.health.missed_periods - missed0
+        cpu_moving = _cpu_moving(robot, procs, window_s / 2)
         motion, acks = _latency_periods(robot, trials)
         status = emu.status()
         fault = robot.fault or ""
@@ -110,6 +135,7 @@ def measure(quick: bool = False) -> dict[str, float]:
         emu.stop()
     baseline = _idle_baseline(min(window_s, 2.0))
     return {"packets": packets, "expected": wall * 500, "missed": missed, "cpu": cpu, "cpu_idle": baseline,
+            "cpu_moving": cpu_moving,
             "cpu_link": cpu_link,
             "motion_p50": statistics.median(motion) if motion else float("nan"),
             "motion_max": max(motion) if motion else float("nan"),
@@ -127,9 +153,10 @@ def main(quick: bool = False) -> list[tuple[str, str, str]]:
         ("command-to-motion latency (control periods, p50 / max)",
          f"{m['motion_p50']:.2f} / {m['motion_max']:.2f}", "<= 2"),
         ("command acknowledged by the script (control periods, p50)", f"{m['ack_p50']:.2f}", ""),
-        ("driver CPU (process + link process) / one core",
+        ("driver CPU at rest (process + link process) / one core",
          f"{100 * m['cpu']:.1f}% (link process {100 * m['cpu_link']:.1f}%; idle loop {100 * m['cpu_idle']:.1f}%)",
          "< 10%"),
+        ("driver CPU during a velocity motion / one core", f"{100 * m['cpu_moving']:.1f}%", "< 10%"),
         ("emulator cycles late / overruns", f"{m['emulator_late']} / {m['emulator_overruns']}", ""),
     ]
     if m["fault"]:
