@@ -8,6 +8,7 @@ so a backend can latch a protective stop at its own rate without raising in its 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -20,11 +21,10 @@ _AXES = "xyz"
 
 
 def workspace_violation(
-    limits: SafetyLimits, pos_m: FloatArray, what: str = "target"
+    limits: SafetyLimits, pos_m: FloatArray | Sequence[float], what: str = "target"
 ) -> str | None:
     """Message when ``pos_m`` (3,) in ``base`` lies outside the workspace box, else None."""
-    lo = np.asarray(limits.workspace_min_m)
-    hi = np.asarray(limits.workspace_max_m)
+    lo, hi = limits.workspace_min_m, limits.workspace_max_m
     for i, axis in enumerate(_AXES):
         if not lo[i] <= pos_m[i] <= hi[i]:
             return (
@@ -127,7 +127,7 @@ def check_pose_matrix(pose: FloatArray, name: str = "tcp2base") -> FloatArray:
 def wrench_violation(limits: SafetyLimits, wrench: FloatArray) -> str | None:
     """Message when |F| or |M| of a measured wrench (6,) exceeds the protective-stop limits.
     (Runs once per controller package on the ur backend: plain floats, no array temporaries.)"""
-    fx, fy, fz, mx, my, mz = (float(v) for v in wrench[:6])
+    fx, fy, fz, mx, my, mz = np.asarray(wrench, dtype=float)[:6].tolist()
     force = math.sqrt(fx * fx + fy * fy + fz * fz)
     torque = math.sqrt(mx * mx + my * my + mz * mz)
     if force > limits.max_force_n:

@@ -44,6 +44,12 @@ _ESTOP_BITS = ((1 << rt.SAFETY_BIT_ROBOT_ESTOP) | (1 << rt.SAFETY_BIT_EMERGENCY_
 _GUARD_BACKUP_PACKETS = 3
 
 
+def _norm3(v: Any) -> float:
+    """|v| of a 3-vector as a float (cheaper than numpy's norm at the controller rate)."""
+    x, y, z = np.asarray(v, dtype=float)[:3].tolist()
+    return math.sqrt(x * x + y * y + z * z)
+
+
 class UrRobot(Robot):
     """A UR arm over RTDE + the control script. ``connect()`` blocks (bounded by timeouts)."""
 
@@ -79,6 +85,8 @@ class UrRobot(Robot):
         self._zero_seq = 0
         self._interim_offset: np.ndarray | None = None
         self._pc_offset = np.zeros(6)
+        self._watch_offset: np.ndarray | None = None
+        self._watch_levels = (0.0, 0.0)
         self.ack_latencies_s: collections.deque[float] = collections.deque(maxlen=2000)
 
     # ------------------------------------------------------------------ lifecycle
@@ -374,9 +382,12 @@ class UrRobot(Robot):
             return
         dense = self._status is MotionStatus.MOVING or self.config.ft_source == "external"
         offset = self._interim_offset if self._interim_offset is not None else self._pc_offset
-        f_off, m_off = float(np.linalg.norm(offset[:3])), float(np.linalg.norm(offset[3:]))
-        link.watch(dense, max(0.0, 0.9 * (self._limits.max_force_n - f_off)),
-                   max(0.0, 0.9 * (self._limits.max_torque_nm - m_off)))
+        if offset is not self._watch_offset:  # offsets are replaced, never changed in place
+            f_off, m_off = _norm3(offset[:3]), _norm3(offset[3:])
+            self._watch_levels = (max(0.0, 0.9 * (self._limits.max_force_n - f_off)),
+                                  max(0.0, 0.9 * (self._limits.max_torque_nm - m_off)))
+            self._watch_offset = offset
+        link.watch(dense, *self._watch_levels)
 
     def _safety(self, s: Sample) -> None:
         if (s.safety_bits & _ESTOP_BITS or s.safety_mode in (6, 7)) and self._fault is None:
@@ -431,15 +442,16 @@ class UrRobot(Robot):
         if self._status is not MotionStatus.MOVING:
             return
         if self._guard_n is not None and self._motion_kind in (fr.Mode.MOVEL, fr.Mode.SPEEDL):
-            force = float(np.linalg.norm(w[:3]))
+            force = _norm3(w[:3])
             self._guard_count = self._guard_count + 1 if force > self._guard_n else 0
             if self._guard_count >= _GUARD_BACKUP_PACKETS:  # the script did not stop it: the PC does
                 reason = f"force guard: |F|={force:.1f} N > {self._guard_n:.1f} N (stopped by the PC)"
                 self._issue_stop(self._limits.max_tcp_accel_mps2, StopCause.FORCE_GUARD, reason, urgent=True)
         if self._motion_kind is fr.Mode.SPEEDL:
-            v = s.tcp_speed[:3]
-            speed = float(np.linalg.norm(v))
-            ahead = s.tcp[:3] + v * (speed / (2 * self._limits.max_tcp_accel_mps2))
+            vx, vy, vz = s.tcp_speed[:3].tolist()
+            k = math.sqrt(vx * vx + vy * vy + vz * vz) / (2 * self._limits.max_tcp_accel_mps2)
+            x, y, z = s.tcp[:3].tolist()
+            ahead = (x + vx * k, y + vy * k, z + vz * k)
             msg = lim.workspace_violation(self._limits, ahead, "velocity motion TCP (with its braking distance)")
             if msg:
                 self._latched = msg
