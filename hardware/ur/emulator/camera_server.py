@@ -48,6 +48,10 @@ class CameraProcess:
         if not self._ready.wait(60.0):
             self._proc.terminate()
             raise HardwareFault("the emulator's camera process did not start within 60 s")
+        if self._port.value < 0:
+            self._proc.join(timeout=2.0)
+            errno = -int(self._port.value)
+            raise OSError(errno, f"camera port {port}: {os.strerror(errno)}")
         self.port = int(self._port.value)
 
     def start(self) -> None:
@@ -80,8 +84,9 @@ class _Frames:
 
 def _main(cfg_json: str, seed: int, host: str, port: int, fps: float, shared: Any, port_out: Any,
           ready: Any, parent_pid: int) -> None:
-    from hardware.ur.realtime import make_current_thread_normal
+    from hardware.ur.realtime import child_process_signals, make_current_thread_normal
 
+    child_process_signals()
     make_current_thread_normal()  # the real-time loop of the emulator outranks the renderer
     import cv2
     import numpy as np
@@ -99,7 +104,12 @@ def _main(cfg_json: str, seed: int, host: str, port: int, fps: float, shared: An
     intrinsics = json.dumps({"width_px": intr.width_px, "height_px": intr.height_px,
                              "camera_matrix": np.asarray(intr.camera_matrix).tolist(),
                              "dist_coeffs": np.asarray(intr.dist_coeffs).tolist()}).encode()
-    httpd = ThreadingHTTPServer((host, port), _handler(frames, intrinsics))
+    try:
+        httpd = ThreadingHTTPServer((host, port), _handler(frames, intrinsics))
+    except OSError as exc:  # the port is taken: say so at once (the parent raises it)
+        port_out.value = -(exc.errno or 1)
+        ready.set()
+        return
     httpd.daemon_threads = True
     port_out.value = int(httpd.server_address[1])
     threading.Thread(target=httpd.serve_forever, kwargs={"poll_interval": 0.2}, daemon=True).start()

@@ -68,6 +68,7 @@ class UrEmulatorCommand:
         except ValueError as exc:
             print(f"chargehand ur-emulator: {exc}", file=sys.stderr)
             return EXIT_INVALID
+        from hardware.errors import HardwareFault
         from hardware.ur.emulator.server import Emulator, Ports
         from hardware.ur.realtime import make_current_thread_realtime
 
@@ -82,7 +83,11 @@ class UrEmulatorCommand:
             emu = Emulator(settings, host=args.host, ports=ports, camera=not args.no_camera,
                            camera_fps=args.camera_fps, rt_priority=args.rt_priority)
         except OSError as exc:
-            print(f"chargehand ur-emulator: cannot listen on {args.host}: {exc}", file=sys.stderr)
+            print(f"chargehand ur-emulator: cannot listen on {args.host}: {exc} (another emulator running? "
+                  "--ephemeral-ports, or another --host such as 127.0.0.2)", file=sys.stderr)
+            return 4
+        except HardwareFault as exc:
+            print(f"chargehand ur-emulator: {exc}", file=sys.stderr)
             return 4
         for item in faults:
             emu.faults.schedule(item)
