@@ -6,6 +6,9 @@ rerun into the same folder must have the same one, and then skips the trials alr
 killed mid-way loses at most the trials that were running). ``DIR/summary.json``: success rate
 with its 95% Wilson interval, failures by state and by reason, duration percentiles, and per
 fault the safe endings out of trials. ``DIR/rrd/``: the recording of every failed trial.
+``DIR/trials.parquet``: the same rows as typed columns (:mod:`executive.campaign.table`),
+rewritten from the whole table at most every :data:`PARQUET_EVERY_S` while trials end and
+always with the summary, so it matches trials.csv at the end of every run, resumed or not.
 """
 
 from __future__ import annotations
@@ -14,21 +17,26 @@ import csv
 import json
 import math
 import re
+import time
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from executive.campaign.stats import phase_column
+from executive.campaign.table import write_parquet
 from executive.errors import ChargehandError
 
 CORE_COLUMNS = ("seed", "fault", "outcome", "exit_code", "safe", "failed_state", "failure", "sim_time_s",
                 "wall_time_s", "run_wall_s", "cpu_time_s", "force_limit_n")
-FIGURE_COLUMNS = ("peak_force_n", "peak_true_force_n", "peak_lateral_force_n", "final_tip_depth_mm",
+FIGURE_COLUMNS = ("peak_force_n", "peak_true_force_n", "peak_lateral_force_n", "corrections", "final_tip_depth_mm",
                   "max_insertion_depth_mm", "cover_angle_deg", "port_estimate_error_mm", "port_estimate_error_deg",
                   "tag_estimate_error_mm", "tag_estimate_error_deg", "faults")
 """Figures of the backend's summary kept in the CSV when present (the JSON report keeps all)."""
 FINISHED = ("succeeded", "failed", "fault", "aborted", "error")
 """Outcomes of a trial that ran to its end (others, e.g. an interrupted one, run again)."""
+PARQUET_EVERY_S = 5.0
+"""While trials end, trials.parquet is rewritten at most this often (s of wall time)."""
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
@@ -111,17 +119,25 @@ class ResultsDir:
         path: the folder (created).
         config: the campaign's configuration; a folder holding another one is refused.
         value_keys: the randomized keys (one CSV column each, after the core columns).
+        integer_keys: those of ``value_keys`` drawn as integers (int64 in the Parquet file).
+        phases: the mission's top-level states (one time column each, after the figures).
     """
 
-    def __init__(self, path: str | Path, config: dict[str, Any], value_keys: Sequence[str]) -> None:
+    def __init__(self, path: str | Path, config: dict[str, Any], value_keys: Sequence[str],
+                 integer_keys: Sequence[str] = (), phases: Sequence[str] = ()) -> None:
         self.path = Path(path)
-        self.columns = [*CORE_COLUMNS[:2], *value_keys, *CORE_COLUMNS[2:], *FIGURE_COLUMNS]
+        self.value_keys, self.integer_keys = list(value_keys), list(integer_keys)
+        self.columns = [*CORE_COLUMNS[:2], *value_keys, *CORE_COLUMNS[2:], *FIGURE_COLUMNS,
+                        *map(phase_column, phases)]
+        self.config = config
+        self._parquet_at = 0.0
         try:
             self.path.mkdir(parents=True, exist_ok=True)
             (self.path / "rrd").mkdir(exist_ok=True)
         except OSError as exc:
             raise ChargehandError(f"-o {path}: cannot create the folder: {exc.strerror}") from None
         self.csv_path = self.path / "trials.csv"
+        self.parquet_path = self.path / "trials.parquet"
         config_path = self.path / "campaign.json"
         if config_path.exists():
             try:
@@ -166,6 +182,16 @@ class ResultsDir:
             writer.writerow(row)
             f.flush()
         self.done.append(row)
+        if time.monotonic() - self._parquet_at >= PARQUET_EVERY_S:
+            self.write_table()
+
+    def write_table(self) -> Path:
+        """Rewrite trials.parquet from every row so far (atomic; the configuration in its metadata)."""
+        self._parquet_at = time.monotonic()
+        meta = {"chargehand.campaign": json.dumps(self.config, sort_keys=True)}
+        return write_parquet(self.parquet_path, self.done, self.columns, self.integer_keys, meta)
 
     def write_summary(self, report: dict[str, Any]) -> None:
+        """summary.json (``report``) and trials.parquet from the whole table."""
         (self.path / "summary.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+        self.write_table()

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from executive.campaign.stats import TrialStats, phase_durations, phase_names
 from executive.campaign.trials import Trial
 from executive.faults import FaultRun, apply_faults
 from executive.registry import load_backends, load_skills
@@ -53,7 +54,9 @@ def run_trial(mission_path: str, overrides: list[str | tuple[str, str]], trial: 
               rrd_path: str | None) -> dict[str, Any]:
     """Run ``trial`` once (in a worker process, or in-process from a test) and return its row:
     seed, fault, drawn values, outcome, exit code, failing state and reason, times and the
-    backend's summary figures. Blocks for the run (seconds to minutes)."""
+    backend's summary figures (the peak measured forces and the corrections from
+    :class:`~executive.campaign.stats.TrialStats` when the backend reports none), the time in
+    each top-level phase (s). Blocks for the run (seconds to minutes)."""
     from executive.fault_load import load_with_faults
 
     if _STOP is not None and _STOP[0].is_set():
@@ -68,7 +71,8 @@ def run_trial(mission_path: str, overrides: list[str | tuple[str, str]], trial: 
     recorder = None
     try:
         apply_faults(faults, FaultRun(backend, name, mission, trial.seed))
-        observers: list[Any] = []
+        stats = TrialStats()
+        observers: list[Any] = [stats]
         if rrd_path:
             from executive.observers.rerun_recorder import RerunRecorder
 
@@ -97,4 +101,5 @@ def run_trial(mission_path: str, overrides: list[str | tuple[str, str]], trial: 
             "wall_time_s": round(time.time() - t_wall, 3), "run_wall_s": round(run_wall_s, 3),
             "cpu_time_s": round(time.process_time() - t_cpu, 3),
             "force_limit_n": float(mission.spec.limits.max_force_n), "started_at": round(t_wall, 3),
-            "ended_at": round(time.time(), 3), "worker_pid": os.getpid(), **figures}
+            "ended_at": round(time.time(), 3), "worker_pid": os.getpid(), **stats.figures(), **figures,
+            **phase_durations(result.visits, phase_names(mission.root))}

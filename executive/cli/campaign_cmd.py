@@ -6,7 +6,8 @@ seed) runs in a worker process with its own backend (for the simulation: its own
 scene), optionally writing one recording per trial. The report lists every trial's outcome,
 failing state and figures, the success rate with a 95% Wilson interval, failures by state and
 reason, and per fault the safe endings. ``-o DIR`` keeps all of it in a folder a rerun resumes
-(:mod:`executive.campaign.results`).
+(:mod:`executive.campaign.results`), with trials.parquet, figures and report.html
+(:mod:`executive.campaign.report`). Progress goes to stderr (:mod:`executive.campaign.progress`).
 """
 
 from __future__ import annotations
@@ -20,7 +21,9 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
+from executive.campaign.progress import Progress
 from executive.campaign.results import ResultsDir, is_safe, summarize, wilson_interval
+from executive.campaign.stats import phase_names
 from executive.campaign.trials import MAX_SEED, MAX_SEEDS, Trial, parse_randomize, parse_seeds, plan
 from executive.campaign.worker import init_worker, not_run, run_trial
 from executive.cli.commands import add_override_args, overrides_of
@@ -83,7 +86,8 @@ class CampaignCommand:
         if args.output:
             config = {"mission": str(Path(args.mission).resolve()), "set": list(args.overrides),
                       "backend": args.backend or "", "randomize": sorted(args.randomize), "faults": labels}
-            results = ResultsDir(args.output, config, [r.key for r in ranges])
+            results = ResultsDir(args.output, config, [r.key for r in ranges], [r.key for r in ranges if r.integer],
+                                 phase_names(mission.root))
             finished = results.finished_keys()
             if finished and not args.json:
                 print(f"{args.output}: {len(finished)} trials already done; running the other "
@@ -92,11 +96,14 @@ class CampaignCommand:
         else:
             todo = trials
         self._t0 = time.time()
+        self._mission = mission.name
+        self._progress = Progress(len(trials), results.done if results is not None else ())
         rows = self._run_trials(args, overrides, todo, mission.name, results) if todo else []
         return self._report(args, trials, todo, rows, results)
 
     def _report(self, args: argparse.Namespace, trials: list[Trial], todo: list[Trial], rows: list[dict[str, Any]],
                 results: ResultsDir | None) -> int:
+        self._progress.close()
         interrupted = INTERRUPTS.interrupted
         finished = [r for r in rows if not (interrupted and r["outcome"] in ("not_run", "preempted"))]
         done_keys = {(r["seed"], r["fault"]) for r in finished}
@@ -107,12 +114,16 @@ class CampaignCommand:
         summary = summarize(rows, len(trials))
         report = {"mission": args.mission, **summary, "wall_time_s": round(time.time() - self._t0, 1),
                   "interrupted": interrupted, "unfinished_seeds": unfinished, "seeds": rows}
+        page = None
         if results is not None:
             results.write_summary({k: v for k, v in report.items() if k != "seeds"})
+            page = self._publish(args, results, report)
         if args.json:
             print(json.dumps(report, indent=2))
         else:
             self._print(report, len(trials))
+            if page is not None:
+                print(f"results in {args.output}: trials.csv, trials.parquet, summary.json, figures/; open {page}")
         if interrupted:
             return ExitCode.PREEMPTED
         return ExitCode.SUCCEEDED if summary["succeeded"] == len(rows) else ExitCode.FAILED
@@ -130,6 +141,23 @@ class CampaignCommand:
         if unfinished:
             listed = ", ".join(map(str, unfinished[:20])) + (" ..." if len(unfinished) > 20 else "")
             print(f"interrupted: {len(unfinished)} of {asked} seeds did not finish: {listed}")
+
+    def _publish(self, args: argparse.Namespace, results: ResultsDir, report: dict[str, Any]) -> Path | None:
+        """Figures and report.html into the folder (returns the page); a failure to write them
+        is said on stderr, and the campaign's exit code stays the trials'."""
+        from executive.campaign.report import publish
+
+        def rrd_of(row: dict[str, Any]) -> Path | None:
+            path = self._rrd_path(args, self._mission, Trial(int(row["seed"]), str(row.get("fault") or "")), results)
+            return Path(path) if path else None
+
+        try:
+            page = publish(results, {k: v for k, v in report.items() if k != "seeds"}, self._mission, rrd_of)
+        except (OSError, ImportError, ValueError) as exc:
+            print(f"chargehand: {args.output}: figures and report.html not written: {type(exc).__name__}: {exc}",
+                  file=sys.stderr)
+            return None
+        return page
 
     def _rrd_path(self, args: argparse.Namespace, mission: str, trial: Trial, results: ResultsDir | None
                   ) -> str | None:
@@ -149,10 +177,12 @@ class CampaignCommand:
             if rrd and not args.rrd_dir and int(row["exit_code"]) == 0:
                 Path(rrd).unlink(missing_ok=True)
             results.append(row)
+        if row["outcome"] != "not_run" and not (INTERRUPTS.interrupted and row["outcome"] == "preempted"):
+            self._progress.update(row)
         if not args.json and row["outcome"] != "not_run":
             fault = f" [{row['fault']}]" if row["fault"] else ""
-            print(f"seed {row['seed']:5d}{fault}: {row['outcome']:10s} {row['failed_state']} "
-                  f"{str(row['failure'])[:100]}".rstrip(), flush=True)
+            self._progress.write(f"seed {row['seed']:5d}{fault}: {row['outcome']:10s} {row['failed_state']} "
+                                 f"{str(row['failure'])[:100]}".rstrip())
 
     def _run_trials(self, args: argparse.Namespace, overrides: list[str | tuple[str, str]], trials: list[Trial],
                     mission: str, results: ResultsDir | None) -> list[dict[str, Any]]:
@@ -184,7 +214,7 @@ class CampaignCommand:
                     preempt.set()
                     for future in pending:
                         future.cancel()
-                    print("chargehand: campaign interrupted; preempting the running trials", file=sys.stderr)
+                    self._progress.write("chargehand: campaign interrupted; preempting the running trials", sys.stderr)
                 if INTERRUPTS.count > 1 and not hard.is_set():
                     hard.set()
         return rows
