@@ -70,7 +70,8 @@ def _overall(ax: Any, ok: int, n: int) -> None:
     low, high = wilson_interval(ok, n)
     ax.axhspan(100 * low, 100 * high, color=BAND_COLOUR, alpha=0.12,
                label=f"overall 95% Wilson interval {100 * low:.1f}-{100 * high:.1f} %")
-    ax.axhline(100 * ok / max(n, 1), color=BAND_COLOUR, lw=1.2, label=f"overall {ok}/{n} = {100 * ok / max(n, 1):.1f} %")
+    rate = 100 * ok / max(n, 1)
+    ax.axhline(rate, color=BAND_COLOUR, lw=1.2, label=f"overall {ok}/{n} = {rate:.1f} %")
 
 
 def _rate_bars(ax: Any, positions: Sequence[float], widths: Sequence[float] | float,

@@ -6,7 +6,8 @@ and the report read one table. Types: ``seed``, ``exit_code``, ``corrections`` a
 ``--randomize`` keys are int64; ``safe`` bool; the labels and reasons
 (:data:`STRING_COLUMNS`) strings; every other column float64 (times in s, forces in N,
 depths and errors in mm or deg, as their names say). A missing or empty value is a null (NaN
-when read into pandas; no fault, no failing state, no reason are nulls too). pyarrow is imported only when the file is written.
+when read into pandas; no fault, no failing state, no reason are nulls too). pyarrow is
+imported only when the file is written.
 """
 
 from __future__ import annotations
