@@ -66,6 +66,7 @@ class Progress:
         self.line_every_s = line_every_s
         self._t0 = time.monotonic()
         self._last_line = -float("inf")
+        self._shown = self.before  # trials finished when the last line was printed
         self._bar: Any = None
         is_tty = bool(getattr(self.stream, "isatty", lambda: False)())
         if bar if bar is not None else is_tty:
@@ -116,7 +117,7 @@ class Progress:
             return
         now = time.monotonic()
         if self.finished - self.before == 1 or now - self._last_line >= self.line_every_s:
-            self._last_line = now
+            self._last_line, self._shown = now, self.finished
             print(self.line(), file=self.stream, flush=True)
 
     def write(self, text: str, stream: TextIO | None = None) -> None:
@@ -128,10 +129,10 @@ class Progress:
             print(text, file=target, flush=True)
 
     def close(self) -> None:
-        """End the bar, or print the last line (when a trial ended in this run). Idempotent."""
+        """End the bar, or print the last line (when trials ended since the last one). Idempotent."""
         if self._bar is not None:
             self._bar.close()
             self._bar = None
-        elif self.finished > self.before and self._last_line != float("inf"):
+        elif self.finished > self._shown:
             print(self.line(), file=self.stream, flush=True)
-        self._last_line = float("inf")
+        self._shown = self.finished
