@@ -55,7 +55,8 @@ def _figure(title: str, xlabel: str, ylabel: str) -> tuple[Any, Any]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=SIZE_IN, dpi=DPI, layout="constrained")
+    fig = Figure(figsize=SIZE_IN, dpi=DPI)
+    fig.subplots_adjust(left=0.09, right=0.98, top=0.93, bottom=0.12)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     ax.set_title(title, fontsize=11)
@@ -75,13 +76,12 @@ def _overall(ax: Any, ok: int, n: int) -> None:
 
 
 def _rate_bars(ax: Any, positions: Sequence[float], widths: Sequence[float] | float,
-               counts: Sequence[tuple[int, int]]) -> None:
+               counts: Sequence[tuple[int, int]], label: str = "success rate per bin (95% Wilson)") -> None:
     """Bars of each group's rate (%) with Wilson error bars and ``k/n`` above them."""
     rates = [100 * k / n if n else 0.0 for k, n in counts]
     bounds = [wilson_interval(k, n) for k, n in counts]
     err = [[r - 100 * lo for r, (lo, _) in zip(rates, bounds)], [100 * hi - r for r, (_, hi) in zip(rates, bounds)]]
-    ax.bar(positions, rates, width=widths, color=OK_COLOUR, alpha=0.75, edgecolor="black", lw=0.5,
-           label="success rate per bin (95% Wilson)")
+    ax.bar(positions, rates, width=widths, color=OK_COLOUR, alpha=0.75, edgecolor="black", lw=0.5, label=label)
     ax.errorbar(positions, rates, yerr=err, fmt="none", ecolor="black", capsize=3, lw=1)
     for x, (k, n), (_, hi) in zip(positions, counts, bounds):
         ax.annotate(f"{k}/{n}", (x, 100 * hi), textcoords="offset points", xytext=(0, 3), ha="center", fontsize=8)
@@ -128,9 +128,12 @@ def success_by_fault(path: Path, faults: list[Any], ok: list[bool]) -> None:
                sum(1 for f in faults if str(f or "") == lab)) for lab in labels]
     fig, ax = _figure("success rate by fault", "fault injected", "trials that succeeded (%)")
     _overall(ax, sum(ok), len(ok))
-    _rate_bars(ax, list(range(len(labels))), 0.6, counts)
-    ax.set_xticks(range(len(labels)), [_short(lab or "no fault") for lab in labels], rotation=15 if len(labels) > 3
-                  else 0, ha="right" if len(labels) > 3 else "center", fontsize=8)
+    _rate_bars(ax, list(range(len(labels))), 0.6, counts, "success rate per fault (95% Wilson)")
+    many = len(labels) > 3
+    ax.set_xticks(range(len(labels)), [_short(lab or "no fault") for lab in labels], rotation=20 if many else 0,
+                  ha="right" if many else "center", fontsize=8)
+    if many:
+        fig.subplots_adjust(bottom=0.3)
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
     fig.savefig(path)
 

@@ -162,14 +162,15 @@ def test_report_renders_in_headless_chromium(campaign: dict[str, Any], tmp_path:
         pytest.skip("no chromium on PATH (apt-get install chromium); CI has none")
     from tests.viewer.page_shot import page_screenshot
 
-    shot = page_screenshot(browser, (campaign["out"] / "report.html").resolve().as_uri(), tmp_path / "report.png")
+    shot = page_screenshot(browser, (campaign["out"] / "report.html").resolve().as_uri(), tmp_path / "report.png",
+                           max_height=1600)  # the summary, the tables and the first figures
     assert shot.images == 5 and shot.images_loaded == 5, shot
     assert "1 of 6 trials succeeded" in shot.text
     import cv2
     import numpy as np
 
     image = cv2.imread(str(shot.png))
-    assert image is not None and image.shape[1] == 1280 and image.shape[0] > 1500
+    assert image is not None and image.shape[:2] == (1600, 1280)
     gray = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
     colours = len(np.unique(image.reshape(-1, 3) // 8, axis=0))
     assert gray.std() > 20 and colours > 100, (float(gray.std()), colours)

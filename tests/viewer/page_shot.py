@@ -30,9 +30,11 @@ class PageShot:
     text: str
 
 
-def page_screenshot(browser: str, url: str, out: Path, timeout_s: float = 60.0) -> PageShot:
+def page_screenshot(browser: str, url: str, out: Path, timeout_s: float = 60.0, max_height: int = MAX_HEIGHT
+                    ) -> PageShot:
     """Open ``url``, wait until it has loaded (``document.readyState`` complete and every
-    image done), and write a screenshot of the whole page ``WIDTH`` pixels wide."""
+    image done), and write a screenshot of the page ``WIDTH`` pixels wide, from the top down
+    to its end or ``max_height`` pixels (a smaller picture is quicker on a busy machine)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="chargehand-chromium-") as profile:
         tools = DevTools(browser, (WIDTH, 900), profile)
@@ -52,7 +54,7 @@ def page_screenshot(browser: str, url: str, out: Path, timeout_s: float = 60.0) 
             loaded = int(js("Array.from(document.images).filter(i => i.naturalWidth > 0).length") or 0)
             text = str(js("document.body.innerText") or "")
             height = int(js("Math.ceil(document.documentElement.scrollHeight)") or 900)
-            size = (WIDTH, min(MAX_HEIGHT, height))
+            size = (WIDTH, min(max_height, height))
             tools.call("Emulation.setDeviceMetricsOverride", width=size[0], height=size[1], deviceScaleFactor=1,
                        mobile=False)
             time.sleep(0.3)
