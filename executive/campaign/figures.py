@@ -82,10 +82,17 @@ def _rate_bars(ax: Any, positions: Sequence[float], widths: Sequence[float] | fl
     bounds = [wilson_interval(k, n) for k, n in counts]
     err = [[r - 100 * lo for r, (lo, _) in zip(rates, bounds)], [100 * hi - r for r, (_, hi) in zip(rates, bounds)]]
     ax.bar(positions, rates, width=widths, color=OK_COLOUR, alpha=0.75, edgecolor="black", lw=0.5, label=label)
-    ax.errorbar(positions, rates, yerr=err, fmt="none", ecolor="black", capsize=3, lw=1)
+    ax.errorbar(positions, rates, yerr=err, fmt="_", color="black", ecolor="black", markersize=12, capsize=3, lw=1)
     for x, (k, n), (_, hi) in zip(positions, counts, bounds):
         ax.annotate(f"{k}/{n}", (x, 100 * hi), textcoords="offset points", xytext=(0, 3), ha="center", fontsize=8)
     ax.set_ylim(0, 112)
+
+
+def _legend_below(fig: Any, ax: Any, bottom: float = 0.24) -> None:
+    """The legend in one row under the axis (never over a bar or its ``k/n``)."""
+    fig.subplots_adjust(bottom=bottom)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.12 if bottom < 0.3 else -0.2), ncol=3, fontsize=8,
+              frameon=False)
 
 
 def _bins(values: list[float], integer: bool) -> list[float]:
@@ -116,7 +123,11 @@ def success_against(path: Path, key: str, xs: list[Any], ok: list[bool], integer
     fig, ax = _figure(f"success rate against {key}", axis_label(key), "trials that succeeded (%)")
     _overall(ax, sum(o for _, o in pairs), len(pairs))
     _rate_bars(ax, centres, [0.9 * (edges[i + 1] - edges[i]) for i in keep], [counts[i] for i in keep])
-    ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    if integer:
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    _legend_below(fig, ax)
     fig.savefig(path)
     return True
 
@@ -132,9 +143,7 @@ def success_by_fault(path: Path, faults: list[Any], ok: list[bool]) -> None:
     many = len(labels) > 3
     ax.set_xticks(range(len(labels)), [_short(lab or "no fault") for lab in labels], rotation=20 if many else 0,
                   ha="right" if many else "center", fontsize=8)
-    if many:
-        fig.subplots_adjust(bottom=0.3)
-    ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    _legend_below(fig, ax, 0.34 if many else 0.24)
     fig.savefig(path)
 
 

@@ -148,3 +148,25 @@ def test_validate_does_not_import_the_figure_and_table_libraries():
                           cwd=Path(__file__).resolve().parents[2])
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_publish_with_integer_draws_many_faults_and_no_rows(tmp_path: Path):
+    from executive.campaign.report import publish
+    from executive.campaign.results import ResultsDir
+
+    empty = ResultsDir(tmp_path / "empty", {"mission": "m.yaml"}, ["k.count"], ["k.count"])
+    page = publish(empty, {"asked": 3, "runs": 0, "succeeded": 0, "success_rate": 0.0, "wilson95": [0.0, 1.0]},
+                   "m", lambda r: None).read_text()
+    assert "0 of 0 trials succeeded" in page and "no figures" in page and "no trial failed" in page
+    folder = ResultsDir(tmp_path / "c", {"mission": "m.yaml"}, ["k.count"], ["k.count"], ["a", "b"])
+    for seed in range(30):
+        code = int(seed % 3 == 0)
+        folder.append({**_row(seed, code, "a" if code else "", "boom" if code else ""), "k.count": seed % 4,
+                       "fault": f"fault_{seed % 5}", "peak_force_n": 10.0 + seed, "force_limit_n": 40.0,
+                       "phase.a_s": 1.0})
+    publish(folder, {"asked": 30, "runs": 30, "succeeded": 20, "success_rate": 2 / 3, "wilson95": [0.49, 0.81]},
+            "m", lambda r: None)
+    assert sorted(p.name for p in (tmp_path / "c" / "figures").glob("*.png")) == [
+        "duration.png", "peak_force.png", "success_by_fault.png", "success_k_count.png"]
+    page = (tmp_path / "c" / "report.html").read_text()
+    assert page.count('id="seed-') == 10 and "not kept" in page
