@@ -80,7 +80,9 @@ def _rate_bars(ax: Any, positions: Sequence[float], widths: Sequence[float] | fl
     """Bars of each group's rate (%) with Wilson error bars and ``k/n`` above them."""
     rates = [100 * k / n if n else 0.0 for k, n in counts]
     bounds = [wilson_interval(k, n) for k, n in counts]
-    err = [[r - 100 * lo for r, (lo, _) in zip(rates, bounds)], [100 * hi - r for r, (_, hi) in zip(rates, bounds)]]
+    # clamped: at k = n (or 0) the interval's end equals the rate up to float rounding
+    err = [[max(0.0, r - 100 * lo) for r, (lo, _) in zip(rates, bounds)],
+           [max(0.0, 100 * hi - r) for r, (_, hi) in zip(rates, bounds)]]
     ax.bar(positions, rates, width=widths, color=OK_COLOUR, alpha=0.75, edgecolor="black", lw=0.5, label=label)
     ax.errorbar(positions, rates, yerr=err, fmt="_", color="black", ecolor="black", markersize=12, capsize=3, lw=1)
     for x, (k, n), (_, hi) in zip(positions, counts, bounds):

@@ -170,3 +170,17 @@ def test_publish_with_integer_draws_many_faults_and_no_rows(tmp_path: Path):
         "duration.png", "peak_force.png", "success_by_fault.png", "success_k_count.png"]
     page = (tmp_path / "c" / "report.html").read_text()
     assert page.count('id="seed-') == 10 and "not kept" in page
+
+
+@pytest.mark.parametrize("n", [1, 40])
+def test_success_figures_take_bins_where_every_trial_succeeded_or_failed(tmp_path: Path, n: int):
+    from executive.campaign.figures import success_against, success_by_fault
+    from executive.campaign.results import wilson_interval
+
+    assert any(wilson_interval(k, k)[1] < 1.0 for k in range(1, 41))  # why the error bars are clamped
+    xs = [i / n for i in range(n)] * 2
+    ok = [True] * n + [False] * n
+    assert success_against(tmp_path / "a.png", "k.x_s", xs[:n], ok[:n], False)
+    assert success_against(tmp_path / "b.png", "k.x_s", xs, ok, False)
+    success_by_fault(tmp_path / "c.png", ["f"] * n + [None] * n, ok)
+    assert all((tmp_path / f"{c}.png").stat().st_size > 10_000 for c in "abc")
