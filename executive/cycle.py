@@ -53,6 +53,13 @@ class CycleMeter:
         self.cycles = 0
         self.misses = 0
         self.worst_overrun_ns = 0
+        self.misses_by_part = [0] * len(PARTS)
+        """Deadline misses by the part that took most of the missed cycle (see :data:`PARTS`)."""
+        self.misses_late = 0
+        """Deadline misses of cycles that started later than any of their parts took (the loop woke
+        late: the OS, another thread holding the GIL, or the previous cycle's overrun)."""
+        self.missed = False
+        """Whether the last cycle missed its deadline (the runner charges it to the active states)."""
         self.max_ns = 0
         self._t0 = 0
         self._late = 0
@@ -88,9 +95,15 @@ class CycleMeter:
         self.max_control_ns = max(self.max_control_ns, control)
         self._hist_control[self._bin(control)] += 1
         over = self._late + total - self.period_ns
+        self.missed = over > 0
         if over > 0:
             self.misses += 1
             self.worst_overrun_ns = max(self.worst_overrun_ns, over)
+            biggest = max(parts)
+            if self._late > biggest:
+                self.misses_late += 1
+            else:
+                self.misses_by_part[parts.index(biggest)] += 1
 
     def _bin(self, ns: int) -> int:
         return 0 if ns <= _MIN_NS else min(_BINS - 1, int(math.log(ns / _MIN_NS) / self._log_ratio) + 1)
@@ -117,7 +130,9 @@ class CycleMeter:
 
     def summary(self) -> dict[str, float | int]:
         """Figures for the run's result: p50/p99/max cycle (us), misses, worst overrun (us),
-        and the mean of each part (us)."""
+        the mean of each part (us), and the misses by the part that took most of each missed
+        cycle (``deadline_misses_by_part.<part>``, parts with misses only; ``deadline_misses_late``:
+        cycles whose late start outweighed every part)."""
         n = max(1, self.cycles)
         means = {f"cycle_mean_{name}_us": round(total / n / 1000.0, 1) for name, total in zip(PARTS, self._sums)}
         return {"cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
@@ -125,4 +140,5 @@ class CycleMeter:
                 "control_p99_us": round(self.percentile_us(99, control=True), 1),
                 "cycle_max_us": round(self.max_ns / 1000.0, 1), "deadline_misses": self.misses,
                 "deadline_worst_overrun_us": round(self.worst_overrun_ns / 1000.0, 1), "cycles": self.cycles,
-                **means}
+                **means, **{f"deadline_misses_by_part.{name}": n for name, n in zip(PARTS, self.misses_by_part) if n},
+                "deadline_misses_late": self.misses_late}

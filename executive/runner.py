@@ -81,6 +81,7 @@ class Runner:
         self._backend_observe = getattr(backend, "observe", None)
         self.blackboard = Blackboard(mission.spec.blackboard, on_write=self._bb_written)
         self.timers, self.visits, self.meter = Timers(), Visits(), CycleMeter(self.period_s)
+        self._misses_by_state: dict[str, int] = {}  # deadline misses by the leaf states active then
         self.skills = ActiveSkills(backend.robot, self.blackboard, mission.spec.limits, self.clock.now_s,
                                    self._log, self._publish)
         self.skills.instantiate(list(mission.root.leaves()))
@@ -171,6 +172,9 @@ class Runner:
             except Exception as exc:  # backend or internal failure: stop the robot, end the run
                 self._crash(exc)
             self.meter.end(_now_ns())
+            if self.meter.missed:
+                for state in self.chart.active_states():
+                    self._misses_by_state[state] = self._misses_by_state.get(state, 0) + 1
         return self.result is None
 
     def run(self, max_ticks: int | None = None) -> RunResult:
@@ -301,6 +305,8 @@ class Runner:
         summary = closing.summary()
         summary.update(self.meter.summary())
         summary["observer_drops"] = self.bus.dropped
+        for state, misses in sorted(self._misses_by_state.items()):
+            summary[f"deadline_misses_by_state.{state}"] = misses
         for name, cpu_s in self.bus.cpu_s().items():
             summary[f"observer_cpu_s.{name}"] = cpu_s
         self.result = self.ending.result(outcome, reason, fault, safety, self.skills.refusals,

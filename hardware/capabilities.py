@@ -1,6 +1,7 @@
 """Optional capabilities beyond :class:`hardware.interface.Robot`: a fixed depth camera, hand
-guiding (freedrive). Not every backend has them, so they are separate protocols: a skill or a
-command checks ``isinstance(robot, DepthCamera)`` / ``isinstance(robot, Freedrive)``.
+guiding (freedrive), camera frames requested without waiting. Not every backend has them, so
+they are separate protocols: a skill or a command checks ``isinstance(robot, DepthCamera)`` /
+``isinstance(robot, Freedrive)`` / ``isinstance(robot, FrameRequests)``.
 
 Depth convention: ``depth_m[v, u]`` is the distance along the optical axis (the z coordinate in
 the OpenCV optical frame: z forward, x right, y down) of the surface seen by pixel ``(u, v)``,
@@ -15,7 +16,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from hardware.interface import CameraIntrinsics
+from hardware.interface import CameraFrame, CameraIntrinsics
 from hardware.transforms import FloatArray
 
 
@@ -62,4 +63,45 @@ class Freedrive(Protocol):
     def freedrive(self, on: bool) -> None:
         """Enter (True) or leave (False) freedrive (``hardware.ur.robot.UrRobot.freedrive``).
         Non-blocking; idempotent."""
+        ...
+
+
+@runtime_checkable
+class PendingFrame(Protocol):
+    """A wrist camera frame that was requested: exposed at the request, delivered later."""
+
+    def done(self) -> bool:
+        """True when the frame has arrived. Non-blocking."""
+        ...
+
+    def result(self, timeout_s: float | None = None) -> CameraFrame:
+        """The frame (its ``time_s`` is the backend time of the request); blocks until it
+        arrives, at most ``timeout_s`` (None: the backend's own limit). Raises
+        :class:`hardware.errors.HardwareFault` when it cannot arrive. Thread-safe; call once."""
+        ...
+
+
+class ReadyFrame:
+    """A :class:`PendingFrame` that is already there (a backend that renders or reads at once)."""
+
+    def __init__(self, frame: CameraFrame) -> None:
+        self._frame = frame
+
+    def done(self) -> bool:
+        return True
+
+    def result(self, timeout_s: float | None = None) -> CameraFrame:
+        return self._frame
+
+
+@runtime_checkable
+class FrameRequests(Protocol):
+    """A robot whose wrist camera frames can be requested without waiting for them: what the
+    scene looks like is fixed at the request (the exposure), the image comes later. The
+    simulated cell renders in another process on wall-clock runs, and renders at once (a
+    :class:`ReadyFrame`) on as-fast-as-possible ones, where simulated time does not advance."""
+
+    def request_frame(self) -> PendingFrame:
+        """Expose a frame now and return at once (the control loop never waits for a camera).
+        Raises :class:`hardware.errors.HardwareFault` when no more frames can be in flight."""
         ...

@@ -64,3 +64,12 @@ class ConsoleObserver(Observer):
                         f"over {s.get('cycles', 0)} cycles; "
                         f"{s.get('deadline_misses', 0)} deadline misses"
                         + (f"; {drops} observer items dropped" if drops else ""))
+            by_part = [f"{k.rsplit('.', 1)[1]} {v}" for k, v in s.items() if k.startswith("deadline_misses_by_part.")]
+            if s.get("deadline_misses_late"):
+                by_part.append(f"late start {s['deadline_misses_late']}")
+            if by_part:
+                self._print(f"  deadline misses by part: {', '.join(by_part)}")
+            by_state = sorted(((v, k.split('.', 1)[1]) for k, v in s.items()
+                               if k.startswith("deadline_misses_by_state.")), reverse=True)
+            if by_state:
+                self._print("  deadline misses by state: " + ", ".join(f"{k} {v}" for v, k in by_state[:6]))

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
+from hardware.capabilities import PendingFrame, ReadyFrame
 from hardware.errors import HardwareError, HardwareFault
 from hardware.interface import CameraFrame, CameraIntrinsics, MotionStatus, SafetyLimits
 from hardware.kinematics import Ur5Kinematics
@@ -31,6 +32,7 @@ from hardware.sim.faults import CellFaults
 from hardware.sim.field import FieldEffects
 from hardware.sim.port import CoverDetent, tag2cover_closed
 from hardware.sim.randomize import Scenario, make_scenario, port2base_from
+from hardware.sim.render import RenderProcess, SceneState
 from hardware.sim.scene import ARM_JOINTS, build_scene
 from hardware.sim.tool import MOUNT_JOINTS, CompliantTool, tcp2flange_nominal
 from hardware.transforms import FloatArray, invert, pos_quat_from_pose, pose_from_pos_quat, translation
@@ -124,6 +126,9 @@ class ChargingCell:
         self._steps = 0
         self._closed = False
         self._occluder: int | None = None
+        self._renderer: RenderProcess | None = None
+        self._moving_joints = [j for j in range(p.getNumJoints(sc.robot, physicsClientId=sc.client))
+                               if p.getJointInfo(sc.robot, j, physicsClientId=sc.client)[2] != p.JOINT_FIXED]
         self.faults = CellFaults({"occlude": self._occlude, "jam": self._jam, "flop": self._flop,
                                   "move_port": self._move_port, "slip": self._slip})
         """Fault switches (:mod:`hardware.sim.faults`); none scheduled by default."""
@@ -213,10 +218,12 @@ class ChargingCell:
             self.step(dt_s)
 
     def close(self) -> None:
-        """Disconnect PyBullet. Idempotent."""
+        """Disconnect PyBullet and stop the render process. Idempotent."""
         if not self._closed:
             p.disconnect(self.scene.client)
             self._closed = True
+            if self._renderer is not None:
+                self._renderer.close()
 
     def __enter__(self) -> ChargingCell:
         return self
@@ -278,8 +285,43 @@ class ChargingCell:
         return cam.add_noise(img, s.camera_noise_std_dn, self._cam_rng) if noise else img
 
     def capture(self) -> CameraFrame:
-        """A camera frame at the current simulated time (``robot.capture()`` calls this)."""
+        """A camera frame at the current simulated time (``robot.capture()`` calls this):
+        rendered here, or by the render process once :meth:`start_render_process` ran (then
+        this waits for it)."""
+        if self._renderer is not None:
+            return self.request_frame().result()
         return CameraFrame(self.faults.image(self.render(), self.time_s), self.intrinsics, self.time_s)
+
+    def start_render_process(self) -> None:
+        """Render the wrist camera in a separate process from now on (:mod:`hardware.sim.render`),
+        so that ``robot.request_frame()`` never makes the caller wait: for runs paced by the wall
+        clock. Returns at once (the process builds its world meanwhile). Idempotent."""
+        if self._renderer is None and not self._closed:
+            self._renderer = RenderProcess(self.config, self.scenario, self.seed)
+            self.robot.request_frame_fn = self.request_frame
+
+    def scene_state(self, noise: bool = True) -> SceneState:
+        """What the camera can see now: every moving joint, the port, the cover, the occluder."""
+        sc = self.scene
+        states = p.getJointStates(sc.robot, self._moving_joints, physicsClientId=sc.client)
+        port_pos, port_q = p.getBasePositionAndOrientation(sc.port, physicsClientId=sc.client)
+        occluder = None
+        if self._occluder is not None:
+            pos, q = p.getBasePositionAndOrientation(self._occluder, physicsClientId=sc.client)
+            occluder = (tuple(pos), tuple(q))
+        speed = self._image_speed_pxps() if self.config.field.value("motion_blur_s") > 0 else (0.0, 0.0)
+        return SceneState(tuple((j, float(st[0])) for j, st in zip(self._moving_joints, states, strict=True)),
+                          (tuple(port_pos), tuple(port_q)), self.detent.angle_rad(), occluder, speed, noise)
+
+    def request_frame(self) -> PendingFrame:
+        """A frame exposed now (the scene's state taken at once, on the caller's thread), rendered
+        by the render process if it runs (a blackout is decided now too), else rendered here."""
+        if self._renderer is None:
+            return ReadyFrame(self.capture())
+        t = self.time_s
+        black = self.faults.active("camera_blackout", t) is not None
+        seq = self._renderer.request(self.scene_state())
+        return _RenderedFrame(self._renderer, seq, black, self.intrinsics, t)
 
     # ------------------------------------------------------------------ fault actions
     def _occlude(self, on: bool) -> None:
@@ -385,3 +427,21 @@ class ChargingCell:
         """Tag frame in the port frame with the cover closed (constant), shape (4, 4)."""
         px, py = self.config.cover.pivot_xy_m
         return translation(px, py, 0.0) @ tag2cover_closed(self.config)
+
+
+class _RenderedFrame:
+    """A frame on its way from the render process (:class:`hardware.capabilities.PendingFrame`)."""
+
+    def __init__(self, renderer: RenderProcess, seq: int, black: bool, intrinsics: CameraIntrinsics,
+                 time_s: float) -> None:
+        self._renderer, self._seq, self._black = renderer, seq, black
+        self._intrinsics, self._time_s = intrinsics, time_s
+
+    def done(self) -> bool:
+        return self._renderer.ready(self._seq)
+
+    def result(self, timeout_s: float | None = None) -> CameraFrame:
+        image = self._renderer.result(self._seq, timeout_s)
+        if self._black:  # the camera blackout fault, as decided at the exposure (CellFaults.image)
+            image = np.zeros_like(image)
+        return CameraFrame(image, self._intrinsics, self._time_s)

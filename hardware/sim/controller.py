@@ -18,6 +18,7 @@ import numpy as np
 import pybullet as p
 
 from hardware import limits as lim
+from hardware.capabilities import PendingFrame, ReadyFrame
 from hardware.engine_robot import EngineRobot
 from hardware.interface import (
     CameraFrame,
@@ -74,6 +75,8 @@ class SimRobot(EngineRobot):
         """Largest physical |F| at the TCP (zeroed reading, no sensor fault) seen by the
         protective-stop check at any physics step, N."""
         self.time_s = 0.0
+        self.request_frame_fn: Callable[[], PendingFrame] | None = None
+        """Requests a frame without waiting (the cell's render process), or None: render at once."""
 
     def _read_joints(self) -> tuple[FloatArray, FloatArray]:
         states = p.getJointStates(self.body, self.arm_ids, physicsClientId=self.client)
@@ -176,4 +179,14 @@ class SimRobot(EngineRobot):
                           stop_cause=e.stop_cause, stop_reason=e.stop_reason or "")
 
     def capture(self) -> CameraFrame:
+        """A wrist camera frame of the scene now; blocks while it renders (in this process on an
+        as-fast-as-possible run, in the render process on a wall-clock run)."""
         return self._capture_fn()
+
+    def request_frame(self) -> PendingFrame:
+        """A wrist camera frame exposed now, delivered later
+        (:class:`hardware.capabilities.FrameRequests`): at once when the cell renders in-process
+        (as fast as possible: deterministic), from the render process on a wall-clock run."""
+        if self.request_frame_fn is None:
+            return ReadyFrame(self._capture_fn())
+        return self.request_frame_fn()
