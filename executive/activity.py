@@ -65,11 +65,14 @@ class ActiveSkills:
     Args:
         robot: the backend's robot; blackboard: the run's blackboard; limits: the mission's.
         now_s: the run clock; log(level, text, state) and publish(record): to the observers.
+        realtime: the run is paced by the wall clock (:attr:`SkillContext.realtime`).
     """
 
     def __init__(self, robot: Any, blackboard: Blackboard, limits: LimitsSpec, now_s: Callable[[], float],
-                 log: Callable[[str, str, str], None], publish: Callable[[Record], None]) -> None:
+                 log: Callable[[str, str, str], None], publish: Callable[[Record], None],
+                 realtime: bool = False) -> None:
         self._robot, self._bb, self._limits = robot, blackboard, limits
+        self._realtime = realtime
         self._now_s, self._log, self._publish = now_s, log, publish
         self._skills: dict[SkillNode, Skill[Any]] = {}
         self._active: dict[SkillNode, _Active] = {}
@@ -99,7 +102,7 @@ class ActiveSkills:
         log = self._log
         ctx = SkillContext(robot=robot, blackboard=view, limits=self._limits, state_path=path,
                            now_s=self._now_s, log=lambda level, text: log(level, text, path),
-                           publish=self._publish, attempt=attempt)
+                           publish=self._publish, attempt=attempt, realtime=self._realtime)
         act = self._active[node] = _Active(node, skill, ctx, robot)
         try:
             skill.start(ctx)

@@ -62,6 +62,17 @@ class RecordObserver(Protocol):
         """Called for each record a skill publishes. Non-blocking."""
 
 
+class RunPreparation(Protocol):
+    """Optional backend hook: a backend with ``begin_run(paced)`` is told, once before the
+    first tick, whether the run is paced by the wall clock (``paced``: a real robot or
+    ``--realtime``) or stepped as fast as possible. The simulated cell then renders its camera
+    in a separate process, so that a frame never stalls the control loop. May block (before
+    anything moves)."""
+
+    def begin_run(self, paced: bool) -> None:
+        """Prepare for a paced or an as-fast-as-possible run."""
+
+
 @dataclass(frozen=True)
 class ContactModel:
     """How a backend's tool meets the world, for the load-time guard checks.

@@ -83,7 +83,7 @@ class Runner:
         self.timers, self.visits, self.meter = Timers(), Visits(), CycleMeter(self.period_s)
         self._misses_by_state: dict[str, int] = {}  # deadline misses by the leaf states active then
         self.skills = ActiveSkills(backend.robot, self.blackboard, mission.spec.limits, self.clock.now_s,
-                                   self._log, self._publish)
+                                   self._log, self._publish, realtime=self.clock.realtime)
         self.skills.instantiate(list(mission.root.leaves()))
         hooks = ChartHooks(self.timers, self.skills, self.visits, self.clock.now_s, self._stop_failed)
         self.chart = ChartSession(mission, hooks, self.bus, lambda: (self.clock.ticks, self.clock.now_s()))
@@ -116,6 +116,9 @@ class Runner:
             raise RunError("the run has already started")
         self._started = True
         self.wall_t0 = time.time()
+        begin_run = getattr(self.backend, "begin_run", None)
+        if begin_run is not None:  # e.g. the simulated cell starts its camera's render process
+            begin_run(self.paced)
         preload_skills(self.mission.root)
         # what loading allocated stays out of the collector's reach while the loop runs: the
         # longest collection pause drops about 3x (tests/benchmarks/bench_gc.py); undone at the end

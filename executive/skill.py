@@ -105,6 +105,12 @@ class SkillContext:
         log: ``log(level, text)`` records a message (``level`` in debug/info/warning/error).
         publish: ``publish(record)`` streams a telemetry record to the observers.
         attempt: 1 on the first entry of the state, 2 on the first retry, ...
+        realtime: True on a run paced by the wall clock (a real robot, ``--realtime``): a tick
+            must then never wait for perception (a camera frame, a detection): it starts the
+            work on a worker and polls it on later ticks. False on an as-fast-as-possible
+            simulation, where simulated time stands still while a tick blocks: there the work
+            runs inside the tick, which keeps a seed's run deterministic.
+        extras: anything else the runner passes on.
     """
 
     robot: Any
@@ -115,6 +121,7 @@ class SkillContext:
     log: Callable[[str, str], None]
     publish: Callable[[Record], None]
     attempt: int = 1
+    realtime: bool = False
     extras: dict[str, Any] = field(default_factory=dict)
 
 

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from functools import lru_cache
+from typing import Any, TypeVar
 
-from executive.skill import FAILED, Done
+from executive.skill import FAILED, Done, SkillContext
 from hardware.interface import MotionStatus, RobotState
 
 Vec3 = tuple[float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]
+T = TypeVar("T")
 
 
 def motion_done(state: RobotState, what: str = "motion") -> Done | None:
@@ -40,3 +44,27 @@ def stop_if_moving(robot: Any) -> None:
     """Stop the robot if a motion is running (idempotent)."""
     if robot.state().motion is MotionStatus.MOVING:
         robot.stop()
+
+
+@lru_cache(maxsize=1)
+def _perception_worker() -> ThreadPoolExecutor:
+    """The one thread perception runs on during wall-clock runs (detectors are shared, cached
+    objects: one thread at a time uses them)."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="chargehand-perception")
+
+
+def perceive(ctx: SkillContext, fn: Callable[..., T], *args: Any) -> Future[T]:
+    """Run perception work ``fn(*args)`` (waiting for a camera frame, a tag detection, a point
+    cloud fit) where the run allows: on a wall-clock run (``ctx.realtime``) on the perception
+    worker thread, so the tick returns at once and polls ``done()`` on later ticks (OpenCV and
+    numpy release the GIL in their heavy calls); on an as-fast-as-possible run inside this call,
+    so the future is done when it returns and the run stays deterministic. ``fn`` must not
+    touch ``ctx`` (publish and write the blackboard from the tick, on the control thread)."""
+    if ctx.realtime:
+        return _perception_worker().submit(fn, *args)
+    future: Future[T] = Future()
+    try:
+        future.set_result(fn(*args))
+    except Exception as exc:  # re-raised by result() in the tick, as if raised there
+        future.set_exception(exc)
+    return future

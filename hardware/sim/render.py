@@ -90,7 +90,8 @@ class RenderProcess:
         # a fresh interpreter, not multiprocessing: nothing of the parent's main module, threads
         # (the recorder's) or PyBullet client is copied or re-imported
         ours, theirs = socket.socketpair()
-        self._proc = subprocess.Popen([sys.executable, "-c", _CHILD, str(theirs.fileno()), str(self._file.fileno())], pass_fds=(theirs.fileno(), self._file.fileno()),
+        fds = (theirs.fileno(), self._file.fileno())
+        self._proc = subprocess.Popen([sys.executable, "-c", _CHILD, *map(str, fds)], pass_fds=fds,
                                       stdin=subprocess.DEVNULL, close_fds=True)
         theirs.close()
         self._conn = Connection(ours.detach())

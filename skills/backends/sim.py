@@ -70,6 +70,12 @@ class SimBackend:
         self.estimate_errors[what] = (position_mm, angle_deg)
         self._pending.append(tm.Scalars(f"plots/perception/{what}_error", [position_mm, angle_deg],
                                         ("position mm", "rotation deg")))
+    def begin_run(self, paced: bool) -> None:
+        """On a run paced by the wall clock the wrist camera renders in its own process
+        (:mod:`hardware.sim.render`); as fast as possible it renders in-process (deterministic)."""
+        if paced:
+            self.cell.start_render_process()
+
     def step(self, dt_s: float) -> None:
         self._every = self._telemetry.set_period(dt_s)
         # the whole simulated robot (physics and the simulated UR controller: trajectory

@@ -3,12 +3,17 @@ and cover tilt on the blackboard.
 
 Per frame: capture, detect the tag (features + homography + EPnP and refinement, or ArUco),
 ``tag2base = flange2base @ camera2flange @ tag2camera``, ``port2base = tag2base @ inv(tag2port)``.
-One frame per tick (a frame costs ~20-70 ms of wall time in simulation, none of simulated time).
+One frame at a time: as fast as possible, captured and detected inside one tick (the render and
+the detection cost 100-250 ms of wall time in simulation, none of simulated time); on a
+wall-clock run the frame is requested from the tick and rendered (or exposed) elsewhere, and its
+detection runs on the perception worker (:func:`skills.common.perceive`) while later ticks poll.
 """
 
 from __future__ import annotations
 
 import math
+from concurrent.futures import Future
+from typing import Any
 
 import cv2
 import numpy as np
@@ -17,9 +22,11 @@ from pydantic import model_validator
 from executive import telemetry as tm
 from executive.params import param
 from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
+from hardware.capabilities import FrameRequests, PendingFrame
+from hardware.interface import CameraFrame
 from hardware.transforms import invert
 from perception.errors import PerceptionError
-from skills.common import stop_if_moving
+from skills.common import perceive, stop_if_moving
 from skills.ev.common import (
     FloatArray,
     TagParams,
@@ -107,18 +114,25 @@ class LocatePort(Skill[LocateParams]):
         self._tag2base: list[FloatArray] = []
         self._last_reason = ""
         self._prior: FloatArray | None = None
+        self._pending: Future[tuple[Any, Any, Any, PerceptionError | None]] | None = None
+        self._pending_state: Any = None
         self._camera2flange = camera2flange_from(self.params.tag.camera2flange)
         self._tag2port = self.params.tag.tag2port.matrix()
 
     def tick(self, ctx: SkillContext) -> Status:
         p = self.params
-        if ctx.now_s() - self._t0 < p.settle_s:
+        if self._pending is None:
+            if ctx.now_s() - self._t0 < p.settle_s:
+                return RUNNING
+            if p.zero_ft and not self._zeroed:
+                ctx.robot.zero_ft()
+                self._zeroed = True
+            self._tried += 1
+            self._request(ctx)
+        assert self._pending is not None
+        if not self._pending.done():  # a wall-clock run: the frame or its detection is still on its way
             return RUNNING
-        if p.zero_ft and not self._zeroed:
-            ctx.robot.zero_ft()
-            self._zeroed = True
-        self._tried += 1
-        self._one_frame(ctx)
+        self._take(ctx)
         if len(self._tag2base) >= p.frames:
             return self._finish(ctx)
         if self._tried >= p.max_frames:
@@ -128,24 +142,34 @@ class LocatePort(Skill[LocateParams]):
 
     def stop(self, ctx: SkillContext) -> None:
         """Perception has ended: clear the camera panel (frame, corners, outline), so that the
-        viewer never shows this frame as the current one while the arm moves on."""
+        viewer never shows this frame as the current one while the arm moves on. A detection
+        still on its way is dropped."""
+        self._pending = None
         ctx.publish(tm.Clear("camera/image"))
 
-    def _one_frame(self, ctx: SkillContext) -> None:
+    def _request(self, ctx: SkillContext) -> None:
+        """Expose a frame now (with the robot state it is seen from) and start its detection
+        (:func:`skills.common.perceive`: done at once as fast as possible, on the perception
+        worker on a wall-clock run)."""
+        robot = ctx.robot
+        pending = robot.request_frame() if isinstance(robot, FrameRequests) else None
+        self._pending_state = robot.state()
+        self._pending = perceive(ctx, _detect, pending, robot, self.params.tag, self._prior)
+
+    def _take(self, ctx: SkillContext) -> None:
+        """Use the finished detection: publish the frame, and the tag pose in base."""
+        assert self._pending is not None
+        frame, camera, det, error = self._pending.result()
+        self._pending = None
         p = self.params
-        frame = ctx.robot.capture()
-        camera = perception_camera(frame.intrinsics)
-        state = ctx.robot.state()
         ctx.publish(tm.Image("camera/image", frame.image_rgb))
-        try:
-            det = tag_detector(p.tag).detect(frame_image(frame), camera, predicted_tag2camera=self._prior)
-        except PerceptionError as exc:
-            self._last_reason = str(exc)
-            ctx.log("warning", f"frame {self._tried}: {exc}")
-            ctx.publish(tm.Text("camera/detections", str(exc), level="WARN"))
+        if det is None:
+            self._last_reason = str(error)
+            ctx.log("warning", f"frame {self._tried}: {error}")
+            ctx.publish(tm.Text("camera/detections", str(error), level="WARN"))
             return
         self._prior = det.tag2camera
-        tag2base = flange2base(state, ctx.robot.tcp2flange) @ self._camera2flange @ det.tag2camera
+        tag2base = flange2base(self._pending_state, ctx.robot.tcp2flange) @ self._camera2flange @ det.tag2camera
         self._tag2base.append(tag2base)
         ctx.publish(tm.Points2D("camera/image/corners", det.corners_px, ("A", "B", "C", "D"), (255, 60, 60)))
         ctx.publish(tm.LineStrips2D("camera/image/reprojected", [outline_px(
@@ -172,3 +196,16 @@ class LocatePort(Skill[LocateParams]):
         x, y, z = port2base[:3, 3]
         return Done("found", f"port at ({x:.4f}, {y:.4f}, {z:.4f}) m, cover tilt {tilt:.2f} deg, "
                              f"{len(self._tag2base)} frames within {spread_mm:.2f} mm")
+
+
+def _detect(pending: PendingFrame | None, robot: Any, tag: TagParams, prior: FloatArray | None
+            ) -> tuple[CameraFrame, Any, Any, PerceptionError | None]:
+    """One frame and its detection: ``(frame, perception camera, detection or None, the
+    detector's error or None)``. Waits for the frame (``pending``, else ``robot.capture()``)."""
+    frame = pending.result() if pending is not None else robot.capture()
+    camera = perception_camera(frame.intrinsics)
+    try:
+        det = tag_detector(tag).detect(frame_image(frame), camera, predicted_tag2camera=prior)
+    except PerceptionError as exc:
+        return frame, camera, None, exc
+    return frame, camera, det, None
