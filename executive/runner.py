@@ -15,6 +15,7 @@ loop acts on them at the next tick. ``step()`` single-steps (also while paused).
 from __future__ import annotations
 
 import gc
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -61,13 +62,22 @@ class Runner:
         backend_name: for the record. info: extra :class:`RunInfo` fields (``version``, ...).
         paced: pace ticks on the wall clock (default: when the backend is realtime).
         time_budget_s: default the root's ``timeout_s``, else :data:`DEFAULT_TIME_BUDGET_S`.
+        rt_priority: on a paced run, the loop's thread runs under ``SCHED_FIFO`` at this priority
+            (1-99; needs CAP_SYS_NICE, else it stays normal and the summary says so); 0: normal
+            scheduling. Threads and processes started before the loop (observers, a render
+            process) keep normal scheduling; a skill's worker resets its own.
     """
 
     def __init__(self, mission: CheckedMission, backend: Backend, *, seed: int = 0,
                  rate_hz: float | None = None, observers: Sequence[Any] = (), backend_name: str = "",
                  info: dict[str, Any] | None = None, paced: bool | None = None,
-                 time_budget_s: float | None = None) -> None:
+                 time_budget_s: float | None = None, rt_priority: int = 0) -> None:
         self.mission, self.backend, self.seed = mission, backend, seed
+        if not 0 <= rt_priority <= 99:
+            raise RunError(f"rt_priority: expected 0 (normal scheduling) to 99, found {rt_priority}")
+        self.rt_priority = rt_priority
+        self.scheduling = "normal"
+        """How the loop's thread was scheduled on the last :meth:`run` (``SCHED_FIFO <n>`` or normal)."""
         self.rate_hz = float(rate_hz or mission.spec.robot.rate_hz)
         if not 0 < self.rate_hz <= MAX_RATE_HZ:
             raise RunError(f"rate_hz: expected a rate in (0, {MAX_RATE_HZ:g}] Hz, found {self.rate_hz:g}")
@@ -183,11 +193,15 @@ class Runner:
     def run(self, max_ticks: int | None = None) -> RunResult:
         """Run until the mission ends (or ``max_ticks``). Blocks; honours pause/preempt."""
         switch_s = sys.getswitchinterval()
+        restore: tuple[int, os.sched_param] | None = None
         if self.clock.realtime:  # an observer's thread gives the GIL back to the loop within 0.5 ms
             sys.setswitchinterval(REALTIME_SWITCH_INTERVAL_S)
         try:
             if not self._started:
                 self.start()
+            if self.clock.realtime and self.rt_priority:
+                restore = _realtime_thread(self.rt_priority)
+                self.scheduling = "normal" if restore is None else f"SCHED_FIFO {self.rt_priority}"
             ticks = 0
             while self.result is None:
                 if self.paused and not self.ending.stop_requested:
@@ -205,6 +219,8 @@ class Runner:
                 raise
         finally:
             sys.setswitchinterval(switch_s)
+            if restore is not None:
+                os.sched_setscheduler(0, restore[0], restore[1])
         assert self.result is not None
         return self.result
 
@@ -308,6 +324,9 @@ class Runner:
         summary = closing.summary()
         summary.update(self.meter.summary())
         summary["observer_drops"] = self.bus.dropped
+        if self.rt_priority and self.clock.realtime:
+            summary["loop_scheduling"] = self.scheduling if self.scheduling != "normal" else \
+                f"normal (SCHED_FIFO {self.rt_priority} refused)"
         for state, misses in sorted(self._misses_by_state.items()):
             summary[f"deadline_misses_by_state.{state}"] = misses
         for name, cpu_s in self.bus.cpu_s().items():
@@ -318,6 +337,19 @@ class Runner:
         self.bus.run_end(self.result)
         self.bus.close()
         gc.unfreeze()
+
+
+def _realtime_thread(priority: int) -> tuple[int, os.sched_param] | None:
+    """Put the calling thread under ``SCHED_FIFO`` at ``priority``; returns its old policy and
+    parameters to restore, or None where that is refused or not supported (it stays normal)."""
+    if not hasattr(os, "sched_setscheduler"):
+        return None
+    old = (os.sched_getscheduler(0), os.sched_getparam(0))
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError:
+        return None
+    return old
 
 
 def preload_skills(root: StateNode) -> None:

@@ -50,7 +50,17 @@ def stop_if_moving(robot: Any) -> None:
 def _perception_worker() -> ThreadPoolExecutor:
     """The one thread perception runs on during wall-clock runs (detectors are shared, cached
     objects: one thread at a time uses them)."""
-    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="chargehand-perception")
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="chargehand-perception",
+                              initializer=_normal_scheduling)
+
+
+def _normal_scheduling() -> None:
+    """The worker is started from the control loop's thread, whose real-time scheduling
+    (``--rt-priority``) it would inherit and then hold the loop off its core: undo it."""
+    import os
+
+    if hasattr(os, "sched_setscheduler") and os.sched_getscheduler(0) != os.SCHED_OTHER:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 def perceive(ctx: SkillContext, fn: Callable[..., T], *args: Any) -> Future[T]:

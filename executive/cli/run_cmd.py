@@ -83,6 +83,8 @@ class RunCommand:
                             "(default: the mission's robot.rate_hz)")
         parser.add_argument("--realtime", action="store_true", help="pace a simulation on the wall clock, as a "
                             "real robot is (deadline misses are then counted)")
+        parser.add_argument("--rt-priority", type=int, default=0, metavar="N", help="on a paced run, schedule "
+                            "the control loop SCHED_FIFO at priority N (1-99, needs CAP_SYS_NICE; default 0: normal)")
         parser.add_argument("--time-budget-s", type=float, metavar="S", help="end the run through its recovery "
                             "path after S seconds of run time (default: the root's timeout_s, else 3600)")
         parser.add_argument("--quiet", action="store_true", help="print only warnings and the summary")
@@ -93,6 +95,8 @@ class RunCommand:
             raise ChargehandError(f"--rate-hz: expected 1 to {MAX_RATE_HZ:g} Hz, found {args.rate_hz:g}")
         if args.time_budget_s is not None and not 0 < args.time_budget_s <= 86400 * 7:
             raise ChargehandError(f"--time-budget-s: expected 0 to {86400 * 7} s, found {args.time_budget_s:g}")
+        if not 0 <= args.rt_priority <= 99:
+            raise ChargehandError(f"--rt-priority: expected 0 (normal scheduling) to 99, found {args.rt_priority}")
         if not 0 <= args.seed < 2**32:
             raise ChargehandError(f"--seed: expected 0 to {2**32 - 1}, found {args.seed}")
         overrides = overrides_of(args)
@@ -138,7 +142,7 @@ class RunCommand:
             runner = Runner(mission, backend, seed=args.seed, observers=observers, backend_name=name,
                             info={"version": chargehand_version()},
                             paced=True if args.realtime else None,
-                            time_budget_s=args.time_budget_s)
+                            time_budget_s=args.time_budget_s, rt_priority=args.rt_priority)
             result: RunResult
             if interrupts.interrupted:
                 result = runner.abandon("interrupted while the backend started; nothing moved")

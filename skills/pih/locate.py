@@ -1,15 +1,19 @@
 """``locate_part``: find the part with the fixed depth camera (the paper's point-cloud pipeline,
 :mod:`perception.pointcloud`) and put the part's and the target hole's poses on the blackboard.
 
-One depth frame per tick (rendering and the pipeline take ~0.2-1 s of wall time and no simulated
-time; the arm is still). A frame whose part is not found is retried up to ``max_frames``.
+One depth frame at a time (rendering and the pipeline take ~0.2-1 s of wall time and no simulated
+time; the arm is still): as fast as possible both inside one tick; on a wall-clock run the
+pipeline runs on the perception worker (:func:`skills.common.perceive`) while later ticks poll
+(the depth frame itself is still rendered in the tick). A frame whose part is not found is
+retried up to ``max_frames``.
 """
 
 from __future__ import annotations
 
 import math
+from concurrent.futures import Future
 from functools import lru_cache
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import AfterValidator
@@ -20,7 +24,7 @@ from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Sta
 from hardware.capabilities import DepthCamera
 from perception.errors import PerceptionError
 from perception.pointcloud import LocatorSettings, PartLocator, PartModel, PartNotFound
-from skills.common import stop_if_moving
+from skills.common import perceive, stop_if_moving
 from skills.ev.common import PoseParam
 
 FloatArray = np.ndarray
@@ -107,6 +111,7 @@ class LocatePart(Skill[LocatePartParams]):
         settings = LocatorSettings(voxel_m=p.voxel_m, cluster_tolerance_m=p.cluster_tolerance_m,
                                    max_score_m=p.max_score_mm / 1000, upright_axis=p.upright_axis,
                                    inlier_m=p.voxel_m)
+        self._pending: Future[Any] | None = None
         self._locator = PartLocator(part_model(p.model, min(0.002, p.voxel_m / 2)), settings)
 
     def tick(self, ctx: SkillContext) -> Status:
@@ -120,12 +125,17 @@ class LocatePart(Skill[LocatePartParams]):
         if p.zero_ft and not self._zeroed:
             ctx.robot.zero_ft()
             self._zeroed = True
-        self._tried += 1
-        frame = camera.capture_depth()
-        ctx.publish(tm.Image("camera/image", depth_colormap(frame.depth_m), jpeg_quality=85))
-        k = np.asarray(frame.intrinsics.camera_matrix, float)
+        if self._pending is None:
+            self._tried += 1
+            frame = camera.capture_depth()
+            ctx.publish(tm.Image("camera/image", depth_colormap(frame.depth_m), jpeg_quality=85))
+            k = np.asarray(frame.intrinsics.camera_matrix, float)
+            self._pending = perceive(ctx, self._locator.locate, frame.depth_m, k, frame.camera2base)
+        if not self._pending.done():  # a wall-clock run: the fit runs on the perception worker
+            return RUNNING
+        pending, self._pending = self._pending, None
         try:
-            est = self._locator.locate(frame.depth_m, k, frame.camera2base)
+            est = pending.result()
         except PartNotFound as exc:
             self._last = str(exc)
             ctx.log("warning", f"depth frame {self._tried}: {exc}")
@@ -153,4 +163,5 @@ class LocatePart(Skill[LocatePartParams]):
                              f"{v.model_inlier_fraction:.0%} of the visible model explained; {wall:.2f} s")
 
     def stop(self, ctx: SkillContext) -> None:
+        self._pending = None  # a fit still running on the perception worker is dropped
         stop_if_moving(ctx.robot)
