@@ -92,6 +92,11 @@ class _Worker:
                     log.error("observer %s failed and was removed: %s", self.name, self.failed)
             self.cpu_s += time.thread_time() - start
 
+    @property
+    def native_id(self) -> int | None:
+        """The worker thread's native id (None before it runs)."""
+        return self._thread.native_id
+
     def close(self, deadline: float) -> bool:
         """Let the worker finish its queue; wait until ``deadline`` (monotonic s). True when it
         finished in time."""
@@ -119,6 +124,10 @@ class ObserverBus:
     def dropped(self) -> int:
         """Per-tick items dropped so far because an observer could not keep up."""
         return sum(w.dropped for w in self._workers)
+
+    def thread_ids(self) -> list[int]:
+        """Native ids of the observers' worker threads (e.g. to schedule them)."""
+        return [w.native_id for w in self._workers if w.native_id is not None]
 
     def cpu_s(self) -> dict[str, float]:
         """CPU time each threaded observer's hooks have taken so far, by class name (s)."""

@@ -64,8 +64,9 @@ class Runner:
         time_budget_s: default the root's ``timeout_s``, else :data:`DEFAULT_TIME_BUDGET_S`.
         rt_priority: on a paced run, the loop's thread runs under ``SCHED_FIFO`` at this priority
             (1-99; needs CAP_SYS_NICE, else it stays normal and the summary says so); 0: normal
-            scheduling. Threads and processes started before the loop (observers, a render
-            process) keep normal scheduling; a skill's worker resets its own.
+            scheduling. The observers' threads run one below it (a thread the OS preempts while
+            it holds the GIL would hold the loop up); a skill's worker sets its own (one below);
+            processes started before the loop (the sim's render process) stay normal.
     """
 
     def __init__(self, mission: CheckedMission, backend: Backend, *, seed: int = 0,
@@ -202,6 +203,9 @@ class Runner:
             if self.clock.realtime and self.rt_priority:
                 restore = _realtime_thread(self.rt_priority)
                 self.scheduling = "normal" if restore is None else f"SCHED_FIFO {self.rt_priority}"
+                if restore is not None:  # an observer preempted while it holds the GIL would hold the loop
+                    for tid in self.bus.thread_ids():
+                        _realtime_thread(max(1, self.rt_priority - 1), tid)
             ticks = 0
             while self.result is None:
                 if self.paused and not self.ending.stop_requested:
@@ -339,14 +343,15 @@ class Runner:
         gc.unfreeze()
 
 
-def _realtime_thread(priority: int) -> tuple[int, os.sched_param] | None:
-    """Put the calling thread under ``SCHED_FIFO`` at ``priority``; returns its old policy and
-    parameters to restore, or None where that is refused or not supported (it stays normal)."""
+def _realtime_thread(priority: int, tid: int = 0) -> tuple[int, os.sched_param] | None:
+    """Put a thread (native id ``tid``; 0: the calling one) under ``SCHED_FIFO`` at ``priority``;
+    returns its old policy and parameters to restore, or None where that is refused or not
+    supported (it stays normal)."""
     if not hasattr(os, "sched_setscheduler"):
         return None
-    old = (os.sched_getscheduler(0), os.sched_getparam(0))
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        old = (os.sched_getscheduler(tid), os.sched_getparam(tid))
+        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
     except OSError:
         return None
     return old

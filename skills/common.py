@@ -51,16 +51,18 @@ def _perception_worker() -> ThreadPoolExecutor:
     """The one thread perception runs on during wall-clock runs (detectors are shared, cached
     objects: one thread at a time uses them)."""
     return ThreadPoolExecutor(max_workers=1, thread_name_prefix="chargehand-perception",
-                              initializer=_normal_scheduling)
+                              initializer=_below_the_loop)
 
 
-def _normal_scheduling() -> None:
-    """The worker is started from the control loop's thread, whose real-time scheduling
-    (``--rt-priority``) it would inherit and then hold the loop off its core: undo it."""
+def _below_the_loop() -> None:
+    """The worker is started from the control loop's thread and inherits its scheduling: under
+    ``--rt-priority`` (``SCHED_FIFO``), one priority below it, so the loop preempts the worker
+    and the OS never preempts the worker while it holds the GIL the loop waits for."""
     import os
 
-    if hasattr(os, "sched_setscheduler") and os.sched_getscheduler(0) != os.SCHED_OTHER:
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    if hasattr(os, "sched_setscheduler") and os.sched_getscheduler(0) == os.SCHED_FIFO:
+        priority = os.sched_getparam(0).sched_priority
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(max(1, priority - 1)))
 
 
 def perceive(ctx: SkillContext, fn: Callable[..., T], *args: Any) -> Future[T]:
