@@ -226,6 +226,9 @@ class Robot(ABC):
 
     @abstractmethod
     def capture(self) -> CameraFrame:
-        """Return a wrist camera frame. In simulation this renders now (costs wall time, no
-        simulated time); on a real robot it returns the newest frame. Blocks for at most one
-        frame period."""
+        """Return a wrist camera frame of the scene as it is now (``time_s``: when it was
+        exposed). Blocks: in simulation while it renders (costs wall time, no simulated time;
+        100-200 ms, in a render process on wall-clock runs), on a real robot for at most one
+        frame period. A control loop on the wall clock must not call it from a tick: robots
+        that offer :class:`hardware.capabilities.FrameRequests` take the exposure now and
+        deliver the frame later (``request_frame()``); otherwise call it from a worker thread."""

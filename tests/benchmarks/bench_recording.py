@@ -6,14 +6,18 @@ machines are noisy, so runs with and without the recording are interleaved and m
 1. **Recording overhead**: the EV charging mission in the simulated cell (seed 123), as fast as
    the machine goes, with ``--rrd`` and with ``--no-rrd``: the ratio of median wall times, and
    the child's peak resident memory (``ru_maxrss``) with and without. Target: ratio <= 1.10.
-2. **The control cycle on the wall clock**: the same mission paced in real time (``--realtime``)
-   at 125 Hz and 500 Hz, with and without the recording: the runner's own cycle accounting
-   (executive, skills, backend, observers; physics excluded), p50/p99 and deadline misses, read
-   from the summary the command prints. Targets at 500 Hz with the recording: p50 <= 300 us,
+2. **The control cycle on the wall clock**: the same mission paced in real time (``--realtime``,
+   a time budget of 60 s; the mission itself ends after 25-40 s of wall time) at 125 Hz and
+   500 Hz, with and without the recording, and at 500 Hz with the recording and the loop under
+   ``SCHED_FIFO`` (``--rt-priority 20``): the runner's own cycle accounting, p50/p99 of the
+   control cycle (physics excluded) and the deadline misses of the whole cycle (physics
+   included), by the part that took most of each missed cycle and by state, read from the
+   summary the command prints. Targets at 500 Hz with the recording: p50 <= 300 us,
    p99 <= 1 ms, at most 0.1% of deadlines missed.
 
 Run: ``python tests/benchmarks/bench_recording.py [--quick]`` (or ``make bench``). ``--quick``
-(the test suite's mode): the mock mission, one pair of runs for (1) and a 2 s budget for each run of (2).
+(the test suite's mode): the mock mission, one pair of runs for (1) and a 2 s budget for each
+run of (2), without the real-time variant.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ BIN = Path(sys.executable).parent / "chargehand"
 MISSION = "missions/ev_charging.yaml"
 QUICK_MISSION = "missions/mock_demo.yaml"  # the same code paths in seconds (the suite's mode)
 SEED = "123"
+RT_PRIORITY = 20
 CYCLE = re.compile(r"control cycle: p50 (\d+) us, p99 (\d+) us, max (\d+) us over (\d+) cycles; (\d+) deadline misses")
 
 
@@ -80,25 +85,33 @@ def overhead(pairs: int, tmp: Path) -> list[tuple[str, str, str]]:
             ("recording memory delta (peak RSS)", f"{mem_mib:+.0f} MiB", "bounded (docs/reliability.md)")]
 
 
-def cycles(budget_s: float, tmp: Path) -> list[tuple[str, str, str]]:
-    """Real-time runs at 125 and 500 Hz with and without the recording: cycle p50/p99, misses."""
+def cycles(budget_s: float, tmp: Path, quick: bool = False) -> list[tuple[str, str, str]]:
+    """Real-time runs at 125 and 500 Hz with and without the recording (and at 500 Hz under
+    SCHED_FIFO): control-cycle p50/p99, misses of the whole cycle and what took them."""
     rows = []
-    for rate in (125, 500):
-        for recorded in (False, True):
-            args = ["--realtime", "--rate-hz", str(rate), "--time-budget-s", str(budget_s)]
-            args += ["--rrd", str(tmp / "cycle.rrd")] if recorded else ["--no-rrd"]
-            proc = subprocess.run([str(BIN), "run", MISSION, "--seed", SEED, "--quiet", *args], cwd=REPO,
-                                  capture_output=True, text=True, timeout=3600)
-            if proc.returncode not in (0, 1, 3) or "control cycle" not in proc.stdout:  # 1: the time budget ran out
-                raise RuntimeError(f"exit {proc.returncode}:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
-            p50, p99, worst, n, misses = _cycle(proc.stdout)
-            label = f"{rate} Hz {'with' if recorded else 'without'} recording"
-            print(f"{label}: p50 {p50} us, p99 {p99} us, max {worst} us, {misses} of {n} deadlines missed")
-            target_p50, target_p99 = ("<= 300 us", "<= 1000 us") if rate == 500 and recorded else ("", "")
-            rows += [(f"cycle p50, {label}", f"{p50} us", target_p50),
-                     (f"cycle p99, {label}", f"{p99} us", target_p99),
-                     (f"deadline misses, {label}", f"{misses} of {n} ({100 * misses / max(n, 1):.2f}%)",
-                      "<= 0.1%" if rate == 500 and recorded else "")]
+    variants = [(125, False, 0), (125, True, 0), (500, False, 0), (500, True, 0)]
+    if not quick:
+        variants.append((500, True, RT_PRIORITY))
+    for rate, recorded, rt in variants:
+        args = ["--realtime", "--rate-hz", str(rate), "--time-budget-s", str(budget_s)]
+        args += ["--rrd", str(tmp / "cycle.rrd")] if recorded else ["--no-rrd"]
+        args += ["--rt-priority", str(rt)] if rt else []
+        proc = subprocess.run([str(BIN), "run", MISSION, "--seed", SEED, "--quiet", *args], cwd=REPO,
+                              capture_output=True, text=True, timeout=3600)
+        if proc.returncode not in (0, 1, 3) or "control cycle" not in proc.stdout:  # 1: the time budget ran out
+            raise RuntimeError(f"exit {proc.returncode}:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
+        p50, p99, worst, n, misses = _cycle(proc.stdout)
+        label = f"{rate} Hz {'with' if recorded else 'without'} recording" + (f", SCHED_FIFO {rt}" if rt else "")
+        print(f"{label}: p50 {p50} us, p99 {p99} us, max {worst} us, {misses} of {n} deadlines missed")
+        for line in proc.stdout.splitlines():
+            if "deadline misses by" in line or "loop_scheduling" in line:
+                print("   " + line.strip())
+        target = rate == 500 and recorded
+        rows += [(f"cycle p50, {label}", f"{p50} us", "<= 300 us" if target else ""),
+                 (f"cycle p99, {label}", f"{p99} us", "<= 1000 us" if target else ""),
+                 (f"deadline misses, {label}", f"{misses} of {n} ({100 * misses / max(n, 1):.2f}%)",
+                  "<= 0.1%" if target else ""),
+                 (f"longest cycle, {label}", f"{worst} us", "")]
     return rows
 
 
@@ -108,9 +121,9 @@ def main(quick: bool = False) -> list[tuple[str, str, str]]:
         MISSION = QUICK_MISSION
     with tempfile.TemporaryDirectory() as tmp:
         rows = overhead(1 if quick else 5, Path(tmp))
-        rows += cycles(2.0 if quick else 60.0, Path(tmp))
+        rows += cycles(2.0 if quick else 60.0, Path(tmp), quick)
     for name, value, target in rows:
-        print(f"  {name:48s} {value:24s} {target}")
+        print(f"  {name:64s} {value:24s} {target}")
     return rows
 
 
