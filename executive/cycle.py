@@ -17,6 +17,7 @@ real time at that rate).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -39,9 +40,13 @@ class CycleMeter:
 
     Args:
         period_s: the control period; a cycle over it misses its deadline when unpaced.
+        states: the active leaf states, asked on a missed cycle only (misses by state), or None.
     """
 
-    def __init__(self, period_s: float) -> None:
+    def __init__(self, period_s: float, states: Callable[[], Sequence[str]] | None = None) -> None:
+        self._states = states
+        self.misses_by_state: dict[str, int] = {}
+        """Deadline misses by the leaf states active in the missed cycle."""
         self.period_ns = int(period_s * 1e9)
         self._hist = [0] * _BINS
         self._hist_control = [0] * _BINS  # the cycle without a simulation's physics steps
@@ -99,6 +104,8 @@ class CycleMeter:
         if over > 0:
             self.misses += 1
             self.worst_overrun_ns = max(self.worst_overrun_ns, over)
+            for state in self._states() if self._states is not None else ():
+                self.misses_by_state[state] = self.misses_by_state.get(state, 0) + 1
             biggest = max(parts)
             if self._late > biggest:
                 self.misses_late += 1
@@ -132,7 +139,8 @@ class CycleMeter:
         """Figures for the run's result: p50/p99/max cycle (us), misses, worst overrun (us),
         the mean of each part (us), and the misses by the part that took most of each missed
         cycle (``deadline_misses_by_part.<part>``, parts with misses only; ``deadline_misses_late``:
-        cycles whose late start outweighed every part)."""
+        cycles whose late start outweighed every part) and by state
+        (``deadline_misses_by_state.<path>``)."""
         n = max(1, self.cycles)
         means = {f"cycle_mean_{name}_us": round(total / n / 1000.0, 1) for name, total in zip(PARTS, self._sums)}
         return {"cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
@@ -141,4 +149,5 @@ class CycleMeter:
                 "cycle_max_us": round(self.max_ns / 1000.0, 1), "deadline_misses": self.misses,
                 "deadline_worst_overrun_us": round(self.worst_overrun_ns / 1000.0, 1), "cycles": self.cycles,
                 **means, **{f"deadline_misses_by_part.{name}": n for name, n in zip(PARTS, self.misses_by_part) if n},
-                "deadline_misses_late": self.misses_late}
+                "deadline_misses_late": self.misses_late,
+                **{f"deadline_misses_by_state.{k}": n for k, n in sorted(self.misses_by_state.items())}}

@@ -15,8 +15,6 @@ loop acts on them at the next tick. ``step()`` single-steps (also while paused).
 from __future__ import annotations
 
 import gc
-import os
-import sys
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -33,6 +31,7 @@ from executive.ending import Ending, RunClosing
 from executive.errors import RunError
 from executive.load import CheckedMission
 from executive.observers.base import RunInfo, RunResult, failure_outcomes
+from executive.scheduling import checked_priority, paced_loop
 from executive.session import ChartSession
 from executive.skill import Done
 from executive.telemetry import Record
@@ -43,9 +42,6 @@ MAX_RATE_HZ = 500.0
 DEFAULT_TIME_BUDGET_S = 3600.0
 """Run time (simulated or wall) after which a run is ended through its recovery path, when the
 mission's root sets no ``timeout_s``."""
-REALTIME_SWITCH_INTERVAL_S = 0.0005
-"""Python's thread switch interval on a wall-clock run (default 5 ms): how long the loop may
-wait for the GIL while an observer's thread (the recorder) holds it."""
 _SKILLS, _BACKEND, _OBSERVERS, _PHYSICS = 1, 2, 3, 4  # parts of a cycle (executive.cycle.PARTS)
 _now_ns = time.perf_counter_ns
 
@@ -62,11 +58,7 @@ class Runner:
         backend_name: for the record. info: extra :class:`RunInfo` fields (``version``, ...).
         paced: pace ticks on the wall clock (default: when the backend is realtime).
         time_budget_s: default the root's ``timeout_s``, else :data:`DEFAULT_TIME_BUDGET_S`.
-        rt_priority: on a paced run, the loop's thread runs under ``SCHED_FIFO`` at this priority
-            (1-99; needs CAP_SYS_NICE, else it stays normal and the summary says so); 0: normal
-            scheduling. The observers' threads run one below it (a thread the OS preempts while
-            it holds the GIL would hold the loop up); a skill's worker sets its own (one below);
-            processes started before the loop (the sim's render process) stay normal.
+        rt_priority: the loop's ``SCHED_FIFO`` priority on a paced run (:mod:`executive.scheduling`); 0: normal.
     """
 
     def __init__(self, mission: CheckedMission, backend: Backend, *, seed: int = 0,
@@ -74,11 +66,8 @@ class Runner:
                  info: dict[str, Any] | None = None, paced: bool | None = None,
                  time_budget_s: float | None = None, rt_priority: int = 0) -> None:
         self.mission, self.backend, self.seed = mission, backend, seed
-        if not 0 <= rt_priority <= 99:
-            raise RunError(f"rt_priority: expected 0 (normal scheduling) to 99, found {rt_priority}")
-        self.rt_priority = rt_priority
-        self.scheduling = "normal"
-        """How the loop's thread was scheduled on the last :meth:`run` (``SCHED_FIFO <n>`` or normal)."""
+        self.rt_priority = checked_priority(rt_priority)
+        self.scheduling = "normal"  # how the loop thread was scheduled (executive.scheduling.paced_loop)
         self.rate_hz = float(rate_hz or mission.spec.robot.rate_hz)
         if not 0 < self.rate_hz <= MAX_RATE_HZ:
             raise RunError(f"rate_hz: expected a rate in (0, {MAX_RATE_HZ:g}] Hz, found {self.rate_hz:g}")
@@ -91,8 +80,7 @@ class Runner:
         self.info = dict(info or {})
         self._backend_observe = getattr(backend, "observe", None)
         self.blackboard = Blackboard(mission.spec.blackboard, on_write=self._bb_written)
-        self.timers, self.visits, self.meter = Timers(), Visits(), CycleMeter(self.period_s)
-        self._misses_by_state: dict[str, int] = {}  # deadline misses by the leaf states active then
+        self.timers, self.visits, self.meter = Timers(), Visits(), CycleMeter(self.period_s, self.active_states)
         self.skills = ActiveSkills(backend.robot, self.blackboard, mission.spec.limits, self.clock.now_s,
                                    self._log, self._publish, realtime=self.clock.realtime)
         self.skills.instantiate(list(mission.root.leaves()))
@@ -127,9 +115,7 @@ class Runner:
             raise RunError("the run has already started")
         self._started = True
         self.wall_t0 = time.time()
-        begin_run = getattr(self.backend, "begin_run", None)
-        if begin_run is not None:  # e.g. the simulated cell starts its camera's render process
-            begin_run(self.paced)
+        getattr(self.backend, "begin_run", lambda paced: None)(self.paced)  # executive.backend.RunPreparation
         preload_skills(self.mission.root)
         # what loading allocated stays out of the collector's reach while the loop runs: the
         # longest collection pause drops about 3x (tests/benchmarks/bench_gc.py); undone at the end
@@ -186,45 +172,29 @@ class Runner:
             except Exception as exc:  # backend or internal failure: stop the robot, end the run
                 self._crash(exc)
             self.meter.end(_now_ns())
-            if self.meter.missed:
-                for state in self.chart.active_states():
-                    self._misses_by_state[state] = self._misses_by_state.get(state, 0) + 1
         return self.result is None
 
     def run(self, max_ticks: int | None = None) -> RunResult:
         """Run until the mission ends (or ``max_ticks``). Blocks; honours pause/preempt."""
-        switch_s = sys.getswitchinterval()
-        restore: tuple[int, os.sched_param] | None = None
-        if self.clock.realtime:  # an observer's thread gives the GIL back to the loop within 0.5 ms
-            sys.setswitchinterval(REALTIME_SWITCH_INTERVAL_S)
         try:
             if not self._started:
                 self.start()
-            if self.clock.realtime and self.rt_priority:
-                restore = _realtime_thread(self.rt_priority)
-                self.scheduling = "normal" if restore is None else f"SCHED_FIFO {self.rt_priority}"
-                if restore is not None:  # an observer preempted while it holds the GIL would hold the loop
-                    for tid in self.bus.thread_ids():
-                        _realtime_thread(max(1, self.rt_priority - 1), tid)
-            ticks = 0
-            while self.result is None:
-                if self.paused and not self.ending.stop_requested:
-                    time.sleep(0.01)
-                    continue
-                late_s = self.clock.wait_next_tick() if self.clock.realtime else 0.0
-                self.step(late_s=late_s)
-                ticks += 1
-                if max_ticks is not None and ticks >= max_ticks and self.result is None:
-                    self._finish("aborted", reason=f"stopped after max_ticks={max_ticks}", hard=True)
+            with paced_loop(self.clock.realtime, self.rt_priority, self.bus.thread_ids()) as self.scheduling:
+                ticks = 0
+                while self.result is None:
+                    if self.paused and not self.ending.stop_requested:
+                        time.sleep(0.01)
+                        continue
+                    late_s = self.clock.wait_next_tick() if self.clock.realtime else 0.0
+                    self.step(late_s=late_s)
+                    ticks += 1
+                    if max_ticks is not None and ticks >= max_ticks and self.result is None:
+                        self._finish("aborted", reason=f"stopped after max_ticks={max_ticks}", hard=True)
         except BaseException as exc:
             if self.result is None:
                 self._crash(exc)
             if not isinstance(exc, Exception):
                 raise
-        finally:
-            sys.setswitchinterval(switch_s)
-            if restore is not None:
-                os.sched_setscheduler(0, restore[0], restore[1])
         assert self.result is not None
         return self.result
 
@@ -328,11 +298,7 @@ class Runner:
         summary = closing.summary()
         summary.update(self.meter.summary())
         summary["observer_drops"] = self.bus.dropped
-        if self.rt_priority and self.clock.realtime:
-            summary["loop_scheduling"] = self.scheduling if self.scheduling != "normal" else \
-                f"normal (SCHED_FIFO {self.rt_priority} refused)"
-        for state, misses in sorted(self._misses_by_state.items()):
-            summary[f"deadline_misses_by_state.{state}"] = misses
+        summary.update({"loop_scheduling": self.scheduling} if self.rt_priority and self.clock.realtime else {})
         for name, cpu_s in self.bus.cpu_s().items():
             summary[f"observer_cpu_s.{name}"] = cpu_s
         self.result = self.ending.result(outcome, reason, fault, safety, self.skills.refusals,
@@ -341,20 +307,6 @@ class Runner:
         self.bus.run_end(self.result)
         self.bus.close()
         gc.unfreeze()
-
-
-def _realtime_thread(priority: int, tid: int = 0) -> tuple[int, os.sched_param] | None:
-    """Put a thread (native id ``tid``; 0: the calling one) under ``SCHED_FIFO`` at ``priority``;
-    returns its old policy and parameters to restore, or None where that is refused or not
-    supported (it stays normal)."""
-    if not hasattr(os, "sched_setscheduler"):
-        return None
-    try:
-        old = (os.sched_getscheduler(tid), os.sched_getparam(tid))
-        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-    except OSError:
-        return None
-    return old
 
 
 def preload_skills(root: StateNode) -> None:
