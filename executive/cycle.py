@@ -17,6 +17,7 @@ real time at that rate).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -39,9 +40,13 @@ class CycleMeter:
 
     Args:
         period_s: the control period; a cycle over it misses its deadline when unpaced.
+        states: the active leaf states, asked on a missed cycle only (misses by state), or None.
     """
 
-    def __init__(self, period_s: float) -> None:
+    def __init__(self, period_s: float, states: Callable[[], Sequence[str]] | None = None) -> None:
+        self._states = states
+        self.misses_by_state: dict[str, int] = {}
+        """Deadline misses by the leaf states active in the missed cycle."""
         self.period_ns = int(period_s * 1e9)
         self._hist = [0] * _BINS
         self._hist_control = [0] * _BINS  # the cycle without a simulation's physics steps
@@ -53,6 +58,13 @@ class CycleMeter:
         self.cycles = 0
         self.misses = 0
         self.worst_overrun_ns = 0
+        self.misses_by_part = [0] * len(PARTS)
+        """Deadline misses by the part that took most of the missed cycle (see :data:`PARTS`)."""
+        self.misses_late = 0
+        """Deadline misses of cycles that started later than any of their parts took (the loop woke
+        late: the OS, another thread holding the GIL, or the previous cycle's overrun)."""
+        self.missed = False
+        """Whether the last cycle missed its deadline (the runner charges it to the active states)."""
         self.max_ns = 0
         self._t0 = 0
         self._late = 0
@@ -88,9 +100,17 @@ class CycleMeter:
         self.max_control_ns = max(self.max_control_ns, control)
         self._hist_control[self._bin(control)] += 1
         over = self._late + total - self.period_ns
+        self.missed = over > 0
         if over > 0:
             self.misses += 1
             self.worst_overrun_ns = max(self.worst_overrun_ns, over)
+            for state in self._states() if self._states is not None else ():
+                self.misses_by_state[state] = self.misses_by_state.get(state, 0) + 1
+            biggest = max(parts)
+            if self._late > biggest:
+                self.misses_late += 1
+            else:
+                self.misses_by_part[parts.index(biggest)] += 1
 
     def _bin(self, ns: int) -> int:
         return 0 if ns <= _MIN_NS else min(_BINS - 1, int(math.log(ns / _MIN_NS) / self._log_ratio) + 1)
@@ -117,7 +137,10 @@ class CycleMeter:
 
     def summary(self) -> dict[str, float | int]:
         """Figures for the run's result: p50/p99/max cycle (us), misses, worst overrun (us),
-        and the mean of each part (us)."""
+        the mean of each part (us), and the misses by the part that took most of each missed
+        cycle (``deadline_misses_by_part.<part>``, parts with misses only; ``deadline_misses_late``:
+        cycles whose late start outweighed every part) and by state
+        (``deadline_misses_by_state.<path>``)."""
         n = max(1, self.cycles)
         means = {f"cycle_mean_{name}_us": round(total / n / 1000.0, 1) for name, total in zip(PARTS, self._sums)}
         return {"cycle_p50_us": round(self.percentile_us(50), 1), "cycle_p99_us": round(self.percentile_us(99), 1),
@@ -125,4 +148,6 @@ class CycleMeter:
                 "control_p99_us": round(self.percentile_us(99, control=True), 1),
                 "cycle_max_us": round(self.max_ns / 1000.0, 1), "deadline_misses": self.misses,
                 "deadline_worst_overrun_us": round(self.worst_overrun_ns / 1000.0, 1), "cycles": self.cycles,
-                **means}
+                **means, **{f"deadline_misses_by_part.{name}": n for name, n in zip(PARTS, self.misses_by_part) if n},
+                "deadline_misses_late": self.misses_late,
+                **{f"deadline_misses_by_state.{k}": n for k, n in sorted(self.misses_by_state.items())}}
