@@ -247,7 +247,12 @@ def _pose_world(p: Any, scene: Any, config: CellConfig, state: SceneState, occlu
 
 
 def child_main(argv: list[str]) -> None:
-    """The render process's entry point: ``argv`` = the socket's and the image buffer's fds."""
+    """The render process's entry point: ``argv`` = the socket's and the image buffer's fds.
+    Ctrl-C reaches the whole process group: the parent decides (it stops the robot, then closes
+    this process), so SIGINT is ignored here."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _serve(Connection(int(argv[0])), int(argv[1]))
 
 
