@@ -134,6 +134,7 @@ root:
                 max_corrections: 25
                 progress_m: 0.0005
                 max_force_n: 80.0
+                search_radius_m: 0.004   # flat on the face (the estimate off by more than the chamfer guides): spiral
               on: {inserted: done, jammed: failed, force_limit: failed}
           outcomes: [done, failed]
           on: {done: inserted}

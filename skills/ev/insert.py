@@ -23,6 +23,7 @@ from perception.errors import PerceptionError
 from skills.common import force_norm, motion_done, stop_if_moving
 from skills.ev.common import in_port, tcp_in_port
 from skills.ev.cover import _nominal_port
+from skills.ev.search import Spiral
 from skills.motion import MotionSkill
 
 if TYPE_CHECKING:
@@ -104,6 +105,16 @@ class InsertParams(SkillParams):
     max_corrections: int = param(25, ge=1, le=1000, doc="'jammed' after this many corrections without progress")
     progress_m: float = param(0.0005, unit="m", gt=0, le=0.01, doc="depth gain that counts as progress")
     max_force_n: ForceN = param(80.0, doc="'force_limit' above this |F|")
+    tare_at_start: bool = param(True, doc="the wrench of the first decision (the plug still in free space in front of "
+                                          "the socket) is the zero of every later one: F/T drift and bias removed")
+    search_radius_m: float = param(0.0, unit="m", ge=0, le=0.02,
+                                   doc="spiral search out to this radius when the plug presses flat on the face "
+                                       "(0: off, the paper's strategy only)")
+    search_pitch_m: float = param(0.001, unit="m", gt=0, le=0.005,
+                                  doc="distance between the spiral's turns (below the chamfer's capture width)")
+    search_step_m: float = param(0.0007, unit="m", gt=0, le=0.005, doc="distance between spiral points")
+    flat_ratio: float = param(0.25, gt=0, le=1.0,
+                              doc="contact is flat (no lateral cue) when |Fxy| < this x the push")
 
 
 class _Phase(Enum):
@@ -156,6 +167,9 @@ class SvmInsert(Skill[InsertParams]):
         self._samples: list[np.ndarray] = []
         self._wait = 0
         self._phase = _Phase.SAMPLING
+        self._spiral: Spiral | None = None
+        self._zero: np.ndarray | None = None  # the free-space wrench (tare_at_start)
+        self._spiral_at = np.zeros(3)  # where the flat contact was met (commanded, port frame)
 
     def tick(self, ctx: SkillContext) -> Status:
         p = self.params
@@ -179,14 +193,19 @@ class SvmInsert(Skill[InsertParams]):
         self._samples.append(state.wrench_tcp.copy())
         if len(self._samples) < p.average_ticks:
             return RUNNING
-        return self._decide(ctx, np.mean(self._samples, axis=0), float(tcp_in_port(state, self._port)[2]))
+        wrench = np.mean(self._samples, axis=0)
+        if p.tare_at_start:
+            if self._zero is None:
+                self._zero = wrench.copy()
+            wrench = wrench - self._zero
+        return self._decide(ctx, wrench, float(tcp_in_port(state, self._port)[2]))
 
     def _decide(self, ctx: SkillContext, wrench: np.ndarray, depth: float) -> Status:
         p = self.params
         if depth >= p.target_depth_m:
             return Done("inserted", f"depth {depth * 1000:.1f} mm after {self._corrections} corrections")
         if depth > self._best_depth + p.progress_m:
-            self._best_depth, self._stalled = depth, 0
+            self._best_depth, self._stalled, self._spiral = depth, 0, None
         axial_blocked = -wrench[2] > p.max_axial_force_n
         in_contact = float(np.linalg.norm(wrench[:3])) >= p.contact_force_n
         value = self._gate.decision(wrench) if in_contact else 1.0
@@ -204,6 +223,11 @@ class SvmInsert(Skill[InsertParams]):
         if advance:
             near = self._cmd[2] >= -p.contact_zone_m
             self._cmd[2] = min(self._cmd[2] + (p.step_m if near else p.free_step_m), p.target_depth_m + p.step_m)
+        elif p.search_radius_m > 0 and in_contact and -wrench[2] > p.contact_force_n \
+                and float(np.hypot(wrench[0], wrench[1])) < p.flat_ratio * -wrench[2]:
+            done = self._search(ctx, wrench, depth)
+            if done is not None:
+                return done
         else:
             self._stalled += 1
             self._corrections += 1
@@ -224,6 +248,26 @@ class SvmInsert(Skill[InsertParams]):
         ctx.robot.move_linear(target, p.step_speed_mps, p.step_accel_mps2)
         self._phase = _Phase.MOVING
         return RUNNING
+
+    def _search(self, ctx: SkillContext, wrench: np.ndarray, depth: float) -> Status | None:
+        """Flat on the face: lift off, move to the next point of a spiral around where the flat
+        contact began, and step in again there (the next decision); 'jammed' past its radius."""
+        p = self.params
+        if self._spiral is None:
+            self._spiral = Spiral(p.search_pitch_m, p.search_step_m, p.search_radius_m)
+            self._spiral_at = self._cmd.copy()
+            ctx.log("info", f"flat contact at depth {depth * 1000:.1f} mm (|Fxy| {np.hypot(*wrench[:2]):.1f} N, "
+                            f"push {-wrench[2]:.1f} N): spiral search out to {p.search_radius_m * 1000:.1f} mm")
+        offset = self._spiral.next()
+        if offset is None:
+            ctx.robot.stop()
+            return Done("jammed", f"spiral search to {p.search_radius_m * 1000:.1f} mm ({self._spiral.points} "
+                                  f"points) found no opening at depth {depth * 1000:.1f} mm")
+        self._corrections += 1
+        self._cmd = self._spiral_at + np.array([offset[0], offset[1], -p.step_m])  # lifted one step
+        ctx.publish(tm.Scalars("plots/insert/search_mm", [offset[0] * 1000, offset[1] * 1000],
+                               ("spiral dx mm", "spiral dy mm")))
+        return None
 
     def stop(self, ctx: SkillContext) -> None:
         stop_if_moving(ctx.robot)

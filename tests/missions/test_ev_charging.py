@@ -104,12 +104,26 @@ def test_a_jammed_plug_is_withdrawn(tmp_path: Path):
     rrd = tmp_path / "jam.rrd"
     proc = chargehand("run", MISSION, "--seed", "3", "--rrd", str(rrd), "--quiet",
                       "--set", "insert.plug_in.align.params.offset_m=[0.0045, 0.0]",
-                      "--set", "insert.plug_in.push.params.max_corrections=3")
+                      "--set", "insert.plug_in.push.params.max_corrections=3",
+                      "--set", "insert.plug_in.push.params.search_radius_m=0.0")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "failing state: insert/plug_in/push (jammed" in proc.stdout
     s = summarize(rrd)
     assert [p.state for p in s.phases][-2:] == ["recover", "failed"]
     assert s.figures["final_tip_depth_mm"] < -40            # withdrawn
+
+
+def test_flat_on_the_face_the_spiral_search_finds_the_socket(tmp_path: Path):
+    """3 mm off (twice the chamfer: the plug lands flat on the face, where the paper's
+    lateral-force corrections have nothing to go by): the spiral search finds the opening."""
+    rrd = tmp_path / "spiral.rrd"
+    proc = chargehand("run", MISSION, "--seed", "3", "--rrd", str(rrd),
+                      "--set", "insert.plug_in.align.params.offset_m=[0.0, -0.003]")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "spiral search out to 4.0 mm" in proc.stdout
+    s = summarize(rrd)
+    assert s.figures["max_insertion_depth_mm"] >= s.figures["socket_depth_mm"] - 1.0
+    assert _phase(s, "insert/plug_in/push").peak_force_n <= 60
 
 
 def test_ctrl_c_while_charging_withdraws_the_plug(tmp_path: Path):
