@@ -23,6 +23,7 @@ from typing import Any
 from executive.campaign.results import ResultsDir, is_safe, summarize, wilson_interval
 from executive.campaign.trials import MAX_SEED, MAX_SEEDS, Trial, parse_randomize, parse_seeds, plan
 from executive.campaign.worker import init_worker, not_run, run_trial
+from executive.cli.campaign_engine import add_engine_args, check_engine, run_on_ray
 from executive.cli.commands import add_override_args, overrides_of
 from executive.cli.fault_args import add_fault_args
 from executive.cli.interrupts import INTERRUPTS
@@ -61,8 +62,10 @@ class CampaignCommand:
                             "recordings of failed trials; a rerun into it skips the finished trials")
         add_override_args(parser)
         add_fault_args(parser)
+        add_engine_args(parser)
 
     def run(self, args: argparse.Namespace) -> int:
+        check_engine(args)  # before anything else: a missing Ray is exit 2 with the pip line
         seeds = parse_seeds(args.seeds)
         if args.jobs < 1:
             raise ChargehandError(f"--jobs: expected at least 1, found {args.jobs}")
@@ -158,6 +161,9 @@ class CampaignCommand:
                     mission: str, results: ResultsDir | None) -> list[dict[str, Any]]:
         """Run every trial in worker processes; on a signal, stop starting new ones and preempt
         the running ones (a second signal stops them hard). Blocks until all have ended."""
+        if args.engine == "ray":
+            return run_on_ray(args, overrides, trials, [self._rrd_path(args, mission, t, results) for t in trials],
+                              lambda t, row, rrd: self._finished(args, row, rrd, results))
         rows: list[dict[str, Any]] = []
         context = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
         preempt, hard = context.Event(), context.Event()
