@@ -40,3 +40,54 @@ def stop_if_moving(robot: Any) -> None:
     """Stop the robot if a motion is running (idempotent)."""
     if robot.state().motion is MotionStatus.MOVING:
         robot.stop()
+
+
+FT_FROZEN_S = 0.1
+"""How long a live F/T reading may stay bit-identical while the TCP moves before it counts as
+frozen, s (a live sensor's noise changes every reading: the cell's 0.15 N, a UR's at 125-500 Hz)."""
+FT_MOVING_MPS = 0.002
+"""TCP speed above which the F/T check watches, m/s."""
+
+
+class FrozenFtCheck:
+    """Detects a frozen F/T sensor in a guarded motion: the wrench bit-identical for
+    ``frozen_s`` of backend time while the TCP moves. Create one in a skill's ``start``,
+    call :meth:`update` every tick.
+
+    A live sensor never repeats a reading exactly (its noise), so a repeat longer than a few
+    sensor periods means the reading is stale. A noiseless backend (the mock without noise,
+    an exact zero wrench) repeats legitimately: the check arms only once the reading has changed
+    or is not exactly zero. Ticks faster than the sensor repeat a reading; ``frozen_s`` is
+    several sensor periods long, so they do not count.
+
+    Args:
+        frozen_s: the longest repeat of a moving reading, s.
+    """
+
+    def __init__(self, frozen_s: float = FT_FROZEN_S) -> None:
+        self.frozen_s = frozen_s
+        self._last: tuple[float, ...] | None = None
+        self._since_s = 0.0
+        self._moved_m = 0.0
+        self._prev_time_s: float | None = None
+        self._samples = 0
+
+    def update(self, state: RobotState) -> str | None:
+        """The reason the sensor is frozen (naming the sensor, the time and the distance), or None."""
+        w = tuple(float(v) for v in state.wrench_tcp)
+        v = state.tcp_twist_base[:3]
+        speed = float((v[0] ** 2 + v[1] ** 2 + v[2] ** 2) ** 0.5)
+        dt = 0.0 if self._prev_time_s is None else max(0.0, state.time_s - self._prev_time_s)
+        self._prev_time_s = state.time_s
+        if w != self._last or speed < FT_MOVING_MPS:
+            self._last, self._since_s, self._moved_m, self._samples = w, state.time_s, 0.0, 1
+            return None
+        self._moved_m += speed * dt
+        self._samples += 1
+        if not any(w):  # an exact zero: a noiseless backend, not a stale reading
+            return None
+        if state.time_s - self._since_s >= self.frozen_s:
+            return (f"F/T sensor frozen: the wrench has not changed for {state.time_s - self._since_s:.2f} s "
+                    f"({self._samples} readings) while the TCP moved {self._moved_m * 1000:.1f} mm; "
+                    f"|F| = {force_norm(state):.1f} N is stale")
+        return None

@@ -13,7 +13,7 @@ from executive.params import AccelMps2, ForceN, JointAccelRadps2, JointSpeedRadp
 from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus, StopCause
 from hardware.kinematics import UR5_JOINT_LIMITS_RAD
-from skills.common import Vec3, Vec6, force_norm, motion_done, stop_if_moving
+from skills.common import FrozenFtCheck, Vec3, Vec6, force_norm, motion_done, stop_if_moving
 
 
 class MotionSkill(Skill):
@@ -155,6 +155,7 @@ class MoveRelative(MotionSkill):
         offset = np.asarray(p.offset_m, float)
         target[:3, 3] += target[:3, :3] @ offset if p.frame == "tcp" else offset
         ctx.robot.move_linear(target, p.speed_mps, p.accel_mps2, stop_on_force_n=p.stop_on_force_n)
+        self._ft = FrozenFtCheck() if p.stop_on_force_n is not None else None
 
     def tick(self, ctx: SkillContext) -> Status:
         state = ctx.robot.state()
@@ -162,6 +163,10 @@ class MoveRelative(MotionSkill):
         if state.motion is MotionStatus.STOPPED and guard is not None and state.stop_cause is StopCause.FORCE_GUARD:
             # stopped by its force guard (a stop from elsewhere is a failure)
             return Done("contact", f"|F| = {force_norm(state):.1f} N passed {guard:g} N ({state.stop_reason})")
+        frozen = self._ft.update(state) if self._ft is not None else None
+        if frozen:  # the guard trusts a stale reading: stop rather than press on blind
+            ctx.robot.stop()
+            return Done(FAILED, frozen)
         done = motion_done(state, self.name)
         if done is not None and done.outcome == FAILED:
             return done

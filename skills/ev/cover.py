@@ -17,7 +17,7 @@ from executive.params import AccelMps2, ForceN, SpeedMps, param
 from executive.skill import FAILED, RUNNING, Done, GuardedMotion, Skill, SkillContext, SkillParams, Status
 from hardware.interface import MotionStatus, StopCause
 from hardware.transforms import translation
-from skills.common import force_norm, motion_done, stop_if_moving
+from skills.common import FT_FROZEN_S, FrozenFtCheck, force_norm, motion_done, stop_if_moving
 from skills.ev.common import in_port, tcp_in_port
 from skills.motion import MotionSkill
 
@@ -68,12 +68,15 @@ class TouchParams(SkillParams):
     correct_depth: bool = param(True, doc="shift port2base along its axis so the face is where it was touched")
     max_correction_m: float = param(0.005, unit="m", gt=0, le=0.05, doc="larger depth errors are 'no_contact'")
     accel_mps2: AccelMps2 = param(0.5, doc="TCP acceleration")
+    ft_frozen_s: float = param(FT_FROZEN_S, unit="s", gt=0, le=1.0,
+                               doc="'failed' when the F/T reading stays bit-identical this long while moving")
 
 
 class TouchCover(Skill[TouchParams]):
     """Guarded move along the port axis until the contact force passes the threshold
-    ('contact'); 'no_contact' when the expected distance is exceeded. Refines the port depth
-    from where the cover was touched."""
+    ('contact'); 'no_contact' when the expected distance is exceeded; 'failed' when the F/T
+    reading is frozen (:class:`skills.common.FrozenFtCheck`). Refines the port depth from where
+    the cover was touched."""
 
     name = "touch_cover"
     Params = TouchParams
@@ -99,6 +102,7 @@ class TouchCover(Skill[TouchParams]):
         self._xy = (x, y)
         self._slow_z = p.cover_face_z_m - p.slow_zone_m
         self._phase = "fast"
+        self._ft = FrozenFtCheck(p.ft_frozen_s)
         z_now = tcp_in_port(ctx.robot.state(), self._port)[2]
         if z_now >= self._slow_z:
             self._phase = "slow"
@@ -117,6 +121,10 @@ class TouchCover(Skill[TouchParams]):
         state = ctx.robot.state()
         if state.motion is MotionStatus.STOPPED and state.stop_cause is StopCause.FORCE_GUARD:
             return self._contact(ctx, state)  # the force guard stopped it (any other stop fails below)
+        frozen = self._ft.update(state)
+        if frozen:  # the guard trusts this reading: stop before the overshoot presses on blind
+            ctx.robot.stop()
+            return Done(FAILED, frozen)
         if state.motion is MotionStatus.DONE:
             if self._phase == "fast":
                 self._phase = "slow"

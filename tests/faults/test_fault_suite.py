@@ -33,7 +33,7 @@ PERCEPTION = {
 }
 FAST = {
     "ft_dropout": ("F/T sensor dropout", 4),
-    "ft_stuck": ("open_cover/touch no_contact", 1),
+    "ft_stuck": ("open_cover/touch failed: F/T sensor frozen", 1),
     "skill_raises:state=open_cover.touch,after_s=0.5": ("open_cover/touch failed: InjectedFault", 1),
     "skill_hangs:state=open_cover.approach": ("open_cover/approach timeout", 1),
 }
@@ -82,6 +82,8 @@ def _check(label: str, expected: tuple[str, int], rows: dict[str, dict[str, Any]
         assert word in said, f"{label}: expected the ending to name '{word}', found: {said}"
     assert float(row["final_tip_depth_mm"]) < 0.0, f"{label}: the plug is still in the socket: {row}"
     assert float(row["peak_true_force_n"]) < float(row["force_limit_n"]), row
+    if label == "ft_stuck":  # caught while moving, before the overshoot (120 N when it was trusted): ~8 N
+        assert float(row["peak_true_force_n"]) < 30.0, row
     if not label.startswith("skill_"):  # cell faults: the cell saw it open
         assert label.split(":")[0] in row["faults"], f"{label}: the cell never saw the fault: {row['faults']}"
     assert row["safe"] == "True"
