@@ -14,6 +14,7 @@ the limit), which ``tests/faults/`` checks.
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -155,6 +156,57 @@ class PlugSlipped(_CellFault):
     description = "the plug slips in the gripper (default 6 mm sideways while aligning): the insertion fails"
     params_model = PlugSlippedParams
 
+
+
+# ---------------------------------------------------------------------- perception faults
+class WrongTemplateParams(_Params):
+    texture_seed: int = Field(7, ge=0, le=2**32 - 1, description="seed of the wrong tag texture (the cell's tag "
+                              "is 2021 by default; any other seed is another pattern)")
+
+
+class WrongTemplate:
+    """Every ``locate_port`` state is given a template that is not the tag on the cover: another
+    texture of :func:`hardware.sim.tag_template_image` (same size, same style, another pattern),
+    written to a temporary file when the fault is armed."""
+
+    name = "wrong_template"
+    description = ("the tag detector gets a template that is not the tag on the cover: locate_port must end "
+                   "'not_found' naming the template mismatch")
+    backends: tuple[str, ...] = ()
+    params_model: type[BaseModel] = WrongTemplateParams
+
+    def overrides(self, params: Any) -> list[str]:
+        return []
+
+    def check(self, mission: Any, params: Any) -> str | None:
+        if not self._nodes(mission):
+            return "the mission has no locate_port state"
+        return None
+
+    @staticmethod
+    def _nodes(mission: Any) -> list[SkillNode]:
+        return [n for n in mission.root.walk() if isinstance(n, SkillNode) and n.spec.skill == "locate_port"]
+
+    def template(self, params: Any) -> str:
+        """The wrong template's PNG (written once per texture seed), its path."""
+        import tempfile
+        from pathlib import Path
+
+        from hardware.sim.textures import tag_template_image, write_png
+
+        path = Path(tempfile.gettempdir()) / f"chargehand-wrong-template-{params.texture_seed}.png"
+        if not path.exists():
+            tmp = path.with_suffix(f".{os.getpid()}.png")
+            write_png(tmp, tag_template_image(seed=params.texture_seed))
+            tmp.replace(path)  # atomic: parallel trials never read half a file
+        return str(path)
+
+    def apply(self, run: FaultRun, params: Any) -> None:
+        template = self.template(params)
+        for node in self._nodes(run.mission):
+            assert node.params is not None  # a checked mission has every state's params
+            tag = node.params.tag.model_copy(update={"template": template})  # type: ignore[attr-defined]
+            node.params = node.params.model_copy(update={"tag": tag})
 
 
 # ---------------------------------------------------------------------- skill faults

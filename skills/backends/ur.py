@@ -18,7 +18,7 @@ from importlib.metadata import entry_points
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from executive import telemetry as tm
 from executive.mission import LimitsSpec
@@ -88,6 +88,16 @@ class UrSettings(StrictModel):
     camera: UrCameraSettings = Field(default_factory=UrCameraSettings, description="wrist camera")
     ft: UrFtSettings = Field(default_factory=UrFtSettings, description="force/torque source")
     telemetry_every: int = Field(5, ge=1, le=1000, description="ticks between pose records")
+    emulator_control_port: int | None = Field(None, ge=1, le=65535, description="the control port of "
+                                              "chargehand ur-emulator on a loopback host (its fault switches, for "
+                                              "the ur_* faults); none on a real arm")
+
+    @model_validator(mode="after")
+    def _control_on_loopback(self) -> UrSettings:
+        if self.emulator_control_port is not None and not _loopback(self.host):
+            raise ValueError(f"emulator_control_port: expected the emulator on a loopback host (127.x.x.x or "
+                             f"localhost), found host {self.host!r}")
+        return self
 
     @field_validator("host", "pc_address")
     @classmethod
@@ -102,6 +112,15 @@ class UrSettings(StrictModel):
         if len(v) > 253 or not all(lbl and len(lbl) <= 63 and lbl.replace("-", "").isalnum() for lbl in labels):
             raise ValueError(f"expected an IPv4 address or a host name, found {v!r}")
         return v
+
+
+def _loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.IPv4Address(host).is_loopback
+    except ValueError:
+        return False
 
 
 def driver_config(s: UrSettings) -> UrConfig:

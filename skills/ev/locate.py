@@ -18,7 +18,7 @@ from executive import telemetry as tm
 from executive.params import param
 from executive.skill import RUNNING, Done, Skill, SkillContext, SkillParams, Status
 from hardware.transforms import invert
-from perception.errors import PerceptionError
+from perception.errors import NotFoundReason, PerceptionError, TagNotFound
 from skills.common import stop_if_moving
 from skills.ev.common import (
     FloatArray,
@@ -66,6 +66,10 @@ def outline_px(tag2camera: FloatArray, camera_matrix: FloatArray, dist: FloatArr
     return np.asarray(pts, dtype=np.float64).reshape(-1, 2)
 
 
+_MISMATCH = (NotFoundReason.TOO_FEW_MATCHES, NotFoundReason.TOO_FEW_INLIERS)
+"""Detector failures of a frame that has features, but not the template's."""
+
+
 class LocatePort(Skill[LocateParams]):
     """Find the tag on the port cover in several camera frames and estimate the port pose, the
     tag pose and the cover tilt ('found'); 'not_found' with the detector's reason otherwise."""
@@ -106,6 +110,7 @@ class LocatePort(Skill[LocateParams]):
         self._tried = 0
         self._tag2base: list[FloatArray] = []
         self._last_reason = ""
+        self._inconsistent = 0  # frames with features of which too few match the template
         self._prior: FloatArray | None = None
         self._camera2flange = camera2flange_from(self.params.tag.camera2flange)
         self._tag2port = self.params.tag.tag2port.matrix()
@@ -122,8 +127,8 @@ class LocatePort(Skill[LocateParams]):
         if len(self._tag2base) >= p.frames:
             return self._finish(ctx)
         if self._tried >= p.max_frames:
-            return Done("not_found", f"{len(self._tag2base)} of {p.frames} detections in {self._tried} frames; "
-                                     f"last: {self._last_reason}")
+            return Done("not_found", self._mismatch() + f"{len(self._tag2base)} of {p.frames} detections in "
+                                     f"{self._tried} frames; last: {self._last_reason}")
         return RUNNING
 
     def stop(self, ctx: SkillContext) -> None:
@@ -141,6 +146,8 @@ class LocatePort(Skill[LocateParams]):
             det = tag_detector(p.tag).detect(frame_image(frame), camera, predicted_tag2camera=self._prior)
         except PerceptionError as exc:
             self._last_reason = str(exc)
+            if isinstance(exc, TagNotFound) and exc.reason in _MISMATCH:
+                self._inconsistent += 1
             ctx.log("warning", f"frame {self._tried}: {exc}")
             ctx.publish(tm.Text("camera/detections", str(exc), level="WARN"))
             return
@@ -153,6 +160,18 @@ class LocatePort(Skill[LocateParams]):
         ctx.publish(tm.Scalars("plots/perception/detection", [det.reprojection_error_px], ("reprojection error px",)))
         ctx.publish(tm.Scalars("plots/perception/inliers", [float(det.inlier_count)], ("inliers",)))
         ctx.publish(tm.Scalars("plots/perception/distance_mm", [det.distance_m * 1000], ("tag distance mm",)))
+
+    def _mismatch(self) -> str:
+        """``template mismatch: ...`` when no frame was found and every one had features of
+        which too few match the template (another tag on the cover, or the tag hidden behind
+        something textured), else ``""`` (a dark frame or no tag in view has too few features)."""
+        if self._tag2base or self._inconsistent < self._tried:
+            return ""
+        from pathlib import Path
+
+        name = Path(self.params.tag.template or "").name
+        return (f"template mismatch: every frame has features, but too few match template '{name}' (the tag "
+                f"on the cover is not this template, or it is hidden): ")
 
     def _finish(self, ctx: SkillContext) -> Done:
         p = self.params

@@ -30,6 +30,7 @@ PERCEPTION = {
     "camera_blackout": ("open_cover/locate not_found", 1),
     "tag_occluded": ("open_cover/locate not_found", 1),
     "port_moved": ("open_cover/locate not_found", 1),
+    "wrong_template": ("open_cover/locate not_found: template mismatch", 1),
 }
 FAST = {
     "ft_dropout": ("F/T sensor dropout", 4),
@@ -84,7 +85,7 @@ def _check(label: str, expected: tuple[str, int], rows: dict[str, dict[str, Any]
     assert float(row["peak_true_force_n"]) < float(row["force_limit_n"]), row
     if label == "ft_stuck":  # caught while moving, before the overshoot (120 N when it was trusted): ~8 N
         assert float(row["peak_true_force_n"]) < 30.0, row
-    if not label.startswith("skill_"):  # cell faults: the cell saw it open
+    if not label.startswith(("skill_", "wrong_template")):  # cell faults: the cell saw it open
         assert label.split(":")[0] in row["faults"], f"{label}: the cell never saw the fault: {row['faults']}"
     assert row["safe"] == "True"
     assert report["faults"][label] == {"trials": 1, "safe": 1, "succeeded": 0}
