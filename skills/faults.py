@@ -91,7 +91,8 @@ class FtStuckParams(WindowParams):
 
 class FtStuck(_CellFault):
     name = "ft_stuck"
-    description = "the F/T reading freezes (default before the cover is touched): touch_cover finds no contact"
+    description = ("the F/T reading freezes (default before the cover is touched): touch_cover fails naming the "
+                   "frozen sensor before its overshoot")
     params_model = FtStuckParams
 
 

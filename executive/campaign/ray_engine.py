@@ -57,22 +57,27 @@ class _StopFlag:
 
 class _RemoteEvent:
     """What :func:`executive.campaign.worker._watch` expects of an event (``is_set``, ``wait``),
-    backed by the stop-flag actor: set when its level reaches ``level``."""
+    backed by the stop-flag actor: set when its level reaches ``level``. The actor is asked at
+    most every :data:`POLL_S` (a stop reaches a task within that; a trial pays ~5 calls a second)."""
 
     def __init__(self, flag: Any, level: int) -> None:
         self._flag, self._level = flag, level
+        self._asked_at = -1e9
+        self._set = False
 
     def is_set(self) -> bool:
         import ray
 
-        try:
-            return bool(ray.get(self._flag.get.remote(), timeout=5.0) >= self._level)
-        except Exception:  # the driver is gone: stop the run rather than run on unwatched
-            return True
+        now = time.monotonic()
+        if not self._set and now - self._asked_at >= POLL_S:
+            self._asked_at = now
+            try:
+                self._set = bool(ray.get(self._flag.get.remote(), timeout=5.0) >= self._level)
+            except Exception:  # the driver is gone: stop the run rather than run on unwatched
+                self._set = True
+        return self._set
 
     def wait(self, timeout: float) -> bool:
-        if self.is_set():
-            return True
         time.sleep(timeout)
         return self.is_set()
 

@@ -117,7 +117,8 @@ def test_every_installed_fault_is_in_the_suite() -> None:
 
     registry = load_faults()
     assert not registry.broken
-    assert set(registry.entries) == {label.split(":")[0] for label in (*PERCEPTION, *FAST, *SLOW)}
+    on_the_emulator = {"ur_stall", "ur_drop", "ur_protective_stop", "ur_estop"}  # tests/ur/test_ur_faults.py
+    assert set(registry.entries) == {label.split(":")[0] for label in (*PERCEPTION, *FAST, *SLOW)} | on_the_emulator
 
 
 def test_run_with_a_fault_exits_1_and_records(tmp_path: Path) -> None:
