@@ -205,9 +205,8 @@ class WrongTemplate:
     def apply(self, run: FaultRun, params: Any) -> None:
         template = self.template(params)
         for node in self._nodes(run.mission):
-            assert node.params is not None  # a checked mission has every state's params
-            tag = node.params.tag.model_copy(update={"template": template})  # type: ignore[attr-defined]
-            node.params = node.params.model_copy(update={"tag": tag})
+            locate: Any = node.params  # a checked mission's LocateParams
+            node.params = locate.model_copy(update={"tag": locate.tag.model_copy(update={"template": template})})
 
 
 # ---------------------------------------------------------------------- skill faults
