@@ -67,9 +67,6 @@ class CameraProcess:
         if self._proc.is_alive():
             self._proc.terminate()
         self._proc.join(timeout=2.0)
-        if self._proc.is_alive():
-            self._proc.kill()
-            self._proc.join(timeout=2.0)
 
 
 class _Frames:
@@ -83,12 +80,6 @@ class _Frames:
 
 def _main(cfg_json: str, seed: int, host: str, port: int, fps: float, shared: Any, port_out: Any,
           ready: Any, parent_pid: int) -> None:
-    import signal
-
-    # the spawned child re-imports the console script, whose handlers only count SIGTERM: the
-    # parent's terminate() must end the renderer (it waited out every join before)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal's Ctrl-C is the parent's to handle
     from hardware.ur.realtime import make_current_thread_normal
 
     make_current_thread_normal()  # the real-time loop of the emulator outranks the renderer
