@@ -28,7 +28,7 @@ import numpy as np
 from hardware import limits as lim
 from hardware.errors import HardwareFault, LimitViolation
 from hardware.interface import CameraFrame, CameraIntrinsics, MotionStatus, Robot, RobotState, SafetyLimits, StopCause
-from hardware.kinematics import Ur5Kinematics
+from hardware.kinematics import ROBOT_MODELS, Ur5Kinematics
 from hardware.motion import MotionEngine
 from hardware.transforms import FloatArray
 from hardware.ur import frames as fr
@@ -44,13 +44,19 @@ _ESTOP_BITS = ((1 << rt.SAFETY_BIT_ROBOT_ESTOP) | (1 << rt.SAFETY_BIT_EMERGENCY_
 _GUARD_BACKUP_PACKETS = 3
 
 
+def _norm3(v: Any) -> float:
+    """|v| of a 3-vector as a float (cheaper than numpy's norm at the controller rate)."""
+    x, y, z = np.asarray(v, dtype=float)[:3].tolist()
+    return math.sqrt(x * x + y * y + z * z)
+
+
 class UrRobot(Robot):
     """A UR arm over RTDE + the control script. ``connect()`` blocks (bounded by timeouts)."""
 
     def __init__(self, config: UrConfig, limits: SafetyLimits, camera: Any = None, ft_sensor: Any = None) -> None:
         self.config = config
         self._limits = limits
-        self.kinematics = Ur5Kinematics(config.tcp2flange)
+        self.kinematics = Ur5Kinematics(config.tcp2flange, robot_model=config.robot_model)
         self.camera = camera
         self.ft_sensor = ft_sensor
         self.session = Session(config, self._on_sample, self._on_link_fault, limits.max_tcp_accel_mps2)
@@ -79,6 +85,8 @@ class UrRobot(Robot):
         self._zero_seq = 0
         self._interim_offset: np.ndarray | None = None
         self._pc_offset = np.zeros(6)
+        self._watch_offset: np.ndarray | None = None
+        self._watch_levels = (0.0, 0.0)
         self.ack_latencies_s: collections.deque[float] = collections.deque(maxlen=2000)
 
     # ------------------------------------------------------------------ lifecycle
@@ -114,18 +122,28 @@ class UrRobot(Robot):
         raise HardwareFault(f"the control script did not acknowledge command {seq} within {timeout_s:g} s")
 
     def _check_kinematics(self) -> None:
-        """The UR5 model with the configured TCP must put the TCP where the controller does."""
+        """The configured model (UR5 or UR5e) with the configured TCP must put the TCP where
+        the controller does; when it does not, the message says whether another model fits."""
         time.sleep(3 * self.session.period_s)
         with self._lock:
             s = self._last
         assert s is not None
-        model = self.kinematics.tcp2base(s.q)
-        err = float(np.linalg.norm(model[:3, 3] - s.tcp[:3]))
-        if err > self.config.kinematics_tolerance_m:
-            raise HardwareFault(
-                f"kinematics check: the driver's UR5 model puts the TCP {err * 1000:.1f} mm from where the controller "
-                f"reports it (tolerance {self.config.kinematics_tolerance_m * 1000:.1f} mm): wrong robot model "
-                "(the driver models a UR5) or a TCP that differs from robot.settings.ur.tcp")
+        err = self._model_error(self.kinematics, s)
+        if err <= self.config.kinematics_tolerance_m:
+            return
+        name = self.config.robot_model
+        fits = [m for m in ROBOT_MODELS if m != name
+                and self._model_error(Ur5Kinematics(self.config.tcp2flange, robot_model=m), s)
+                <= self.config.kinematics_tolerance_m]
+        hint = (f"the {fits[0].upper()} model fits: set robot.settings.ur.robot_model: {fits[0]}" if fits else
+                "no model fits with this TCP: check robot.settings.ur.tcp against the TCP on the controller")
+        raise HardwareFault(
+            f"kinematics check: the driver's {name.upper()} model puts the TCP {err * 1000:.1f} mm from where the "
+            f"controller reports it (tolerance {self.config.kinematics_tolerance_m * 1000:.1f} mm); {hint}")
+
+    @staticmethod
+    def _model_error(kinematics: Ur5Kinematics, s: Sample) -> float:
+        return float(np.linalg.norm(kinematics.tcp2base(s.q)[:3, 3] - s.tcp[:3]))
 
     def close(self) -> None:
         """End the control script cleanly, close every connection. Idempotent."""
@@ -157,6 +175,9 @@ class UrRobot(Robot):
         return self._fault
 
     def state(self) -> RobotState:
+        link = self.session.link
+        if link is not None:
+            link.refresh()  # the newest package, even between those that wake the link thread
         with self._lock:
             s = self._last
             if s is None:
@@ -312,7 +333,7 @@ class UrRobot(Robot):
 
     def _enqueue(self, mode: fr.Mode, params: list[float], motion: bool, urgent: bool = False) -> int:
         """Encode a frame (the only place frames are made) and hand it to the link process,
-        which sends it with the answer to the next RTDE package. Returns its sequence number."""
+        which sends it to the control script at once. Returns its sequence number."""
         with self._lock:
             if self._fault:
                 raise HardwareFault(f"the robot is faulted: {self._fault}")
@@ -323,6 +344,8 @@ class UrRobot(Robot):
             if link is None or not link.alive:
                 self._queue.append((self._seq, frame, motion))  # kept (tests read it); nothing to send to
             else:
+                if motion:
+                    link.watch(True, 0.0, 0.0)  # every package from now on: the motion is watched
                 link.send(frame, motion, urgent)
             return self._seq
 
@@ -346,7 +369,25 @@ class UrRobot(Robot):
             self._progress(s)
             if self._fault is None and not self._controller_ps:
                 self._limits_check(s)
+            self._set_watch()
             return None  # frames went to the link process when they were made
+
+    def _set_watch(self) -> None:
+        """Tell the link which packages must wake the driver: all while a motion runs (guard,
+        braking distance, progress) or the F/T is external; else those whose raw |F| / |M|
+        could exceed the limits once this driver's F/T offsets are taken off (norms, so any
+        frame), with 10% margin. Caller holds the lock."""
+        link = self.session.link
+        if link is None:
+            return
+        dense = self._status is MotionStatus.MOVING or self.config.ft_source == "external"
+        offset = self._interim_offset if self._interim_offset is not None else self._pc_offset
+        if offset is not self._watch_offset:  # offsets are replaced, never changed in place
+            f_off, m_off = _norm3(offset[:3]), _norm3(offset[3:])
+            self._watch_levels = (max(0.0, 0.9 * (self._limits.max_force_n - f_off)),
+                                  max(0.0, 0.9 * (self._limits.max_torque_nm - m_off)))
+            self._watch_offset = offset
+        link.watch(dense, *self._watch_levels)
 
     def _safety(self, s: Sample) -> None:
         if (s.safety_bits & _ESTOP_BITS or s.safety_mode in (6, 7)) and self._fault is None:
@@ -401,15 +442,16 @@ class UrRobot(Robot):
         if self._status is not MotionStatus.MOVING:
             return
         if self._guard_n is not None and self._motion_kind in (fr.Mode.MOVEL, fr.Mode.SPEEDL):
-            force = float(np.linalg.norm(w[:3]))
+            force = _norm3(w[:3])
             self._guard_count = self._guard_count + 1 if force > self._guard_n else 0
             if self._guard_count >= _GUARD_BACKUP_PACKETS:  # the script did not stop it: the PC does
                 reason = f"force guard: |F|={force:.1f} N > {self._guard_n:.1f} N (stopped by the PC)"
                 self._issue_stop(self._limits.max_tcp_accel_mps2, StopCause.FORCE_GUARD, reason, urgent=True)
         if self._motion_kind is fr.Mode.SPEEDL:
-            v = s.tcp_speed[:3]
-            speed = float(np.linalg.norm(v))
-            ahead = s.tcp[:3] + v * (speed / (2 * self._limits.max_tcp_accel_mps2))
+            vx, vy, vz = s.tcp_speed[:3].tolist()
+            k = math.sqrt(vx * vx + vy * vy + vz * vz) / (2 * self._limits.max_tcp_accel_mps2)
+            x, y, z = s.tcp[:3].tolist()
+            ahead = (x + vx * k, y + vy * k, z + vz * k)
             msg = lim.workspace_violation(self._limits, ahead, "velocity motion TCP (with its braking distance)")
             if msg:
                 self._latched = msg
