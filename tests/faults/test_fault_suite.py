@@ -30,10 +30,11 @@ PERCEPTION = {
     "camera_blackout": ("open_cover/locate not_found", 1),
     "tag_occluded": ("open_cover/locate not_found", 1),
     "port_moved": ("open_cover/locate not_found", 1),
+    "wrong_template": ("open_cover/locate not_found: template mismatch", 1),
 }
 FAST = {
     "ft_dropout": ("F/T sensor dropout", 4),
-    "ft_stuck": ("open_cover/touch no_contact", 1),
+    "ft_stuck": ("open_cover/touch failed: F/T sensor frozen", 1),
     "skill_raises:state=open_cover.touch,after_s=0.5": ("open_cover/touch failed: InjectedFault", 1),
     "skill_hangs:state=open_cover.approach": ("open_cover/approach timeout", 1),
 }
@@ -82,7 +83,9 @@ def _check(label: str, expected: tuple[str, int], rows: dict[str, dict[str, Any]
         assert word in said, f"{label}: expected the ending to name '{word}', found: {said}"
     assert float(row["final_tip_depth_mm"]) < 0.0, f"{label}: the plug is still in the socket: {row}"
     assert float(row["peak_true_force_n"]) < float(row["force_limit_n"]), row
-    if not label.startswith("skill_"):  # cell faults: the cell saw it open
+    if label == "ft_stuck":  # caught while moving, before the overshoot (120 N when it was trusted): ~8 N
+        assert float(row["peak_true_force_n"]) < 30.0, row
+    if not label.startswith(("skill_", "wrong_template")):  # cell faults: the cell saw it open
         assert label.split(":")[0] in row["faults"], f"{label}: the cell never saw the fault: {row['faults']}"
     assert row["safe"] == "True"
     assert report["faults"][label] == {"trials": 1, "safe": 1, "succeeded": 0}
@@ -114,7 +117,8 @@ def test_every_installed_fault_is_in_the_suite() -> None:
 
     registry = load_faults()
     assert not registry.broken
-    assert set(registry.entries) == {label.split(":")[0] for label in (*PERCEPTION, *FAST, *SLOW)}
+    on_the_emulator = {"ur_stall", "ur_drop", "ur_protective_stop", "ur_estop"}  # tests/ur/test_ur_faults.py
+    assert set(registry.entries) == {label.split(":")[0] for label in (*PERCEPTION, *FAST, *SLOW)} | on_the_emulator
 
 
 def test_run_with_a_fault_exits_1_and_records(tmp_path: Path) -> None:
