@@ -147,14 +147,15 @@ class PortMoved(_CellFault):
 
 class PlugSlippedParams(WindowParams):
     start_s: float = Field(12.0, ge=0, le=FOREVER_S, description="when, s (default: as the plug aligns)")
-    offset_m: tuple[float, float] = Field((0.006, 0.0), description="slip in TCP x-y, m (6 mm: beyond what "
-                                          "the insertion corrects)")
+    offset_m: tuple[float, float] = Field((0.006, 0.0), description="slip in TCP x-y, m (6 mm: 4 times the "
+                                          "chamfer's capture; the insertion's spiral search finds the socket)")
     ramp_s: float = Field(0.5, gt=0, le=60, description="time the slip takes, s")
 
 
 class PlugSlipped(_CellFault):
     name = "plug_slipped"
-    description = "the plug slips in the gripper (default 6 mm sideways while aligning): the insertion fails"
+    description = ("the plug slips in the gripper (default 6 mm sideways while aligning): the insertion lands flat "
+                   "on the face and must search for the socket")
     params_model = PlugSlippedParams
 
 

@@ -42,7 +42,7 @@ SLOW = {
     "ft_spike": ("insert/plug_in/push force_limit", 1),
     "cover_jammed": ("open_cover/slide cover_stuck", 1),
     "cover_flops": ("insert/plug_in/push jammed", 1),
-    "plug_slipped": ("insert/plug_in/push jammed", 1),
+    "plug_slipped": ("", 0),  # 6 mm sideways: the insertion's spiral search finds the socket again
 }
 
 
@@ -78,6 +78,13 @@ def _check(label: str, expected: tuple[str, int], rows: dict[str, dict[str, Any]
     row = rows[label]
     cause, code = expected
     assert int(row["exit_code"]) == code, row
+    if code == 0:  # a fault the mission overcomes: seated, then out, gently, the fault seen
+        assert row["outcome"] == "succeeded" and row["safe"] == "True", row
+        assert float(row["max_insertion_depth_mm"]) > 23.5 and float(row["final_tip_depth_mm"]) < 0.0, row
+        assert float(row["peak_true_force_n"]) < float(row["force_limit_n"]), row
+        assert label.split(":")[0] in row["faults"], row
+        assert report["faults"][label] == {"trials": 1, "safe": 1, "succeeded": 1}
+        return
     said = f"{row['failed_state']} {row['outcome'] if code == 4 else ''} {row['failure']}"
     for word in cause.split(" "):
         assert word in said, f"{label}: expected the ending to name '{word}', found: {said}"
