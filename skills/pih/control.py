@@ -151,7 +151,10 @@ class DmpController:
         self.delta[:3] = _clip_norm(self.delta[:3], g.max_offset_m)
         self.delta[3:] = _clip_norm(self.delta[3:], g.max_offset_rad)
         prev = self.plan_in_hole(s)
-        self.dmp.step(self.state, ds)
+        into = min(ds, max(0.0, self.duration_s - s))
+        if into > 0:
+            self.dmp.step(self.state, into)
+        self.state.s += ds - into  # past the end the plan holds the DMP's pose at tau (the goal)
         self._t += dt_s
         planned = self.plan_in_hole(self.state.s)
         target_hole = apply_offset(planned, self.delta)

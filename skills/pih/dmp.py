@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 FloatArray = NDArray[np.float64]
+END_PHASE_MARGIN = 0.999  #: the forcing term ends at this fraction of the last basis centre's phase
 
 
 @dataclass(frozen=True)
@@ -165,9 +166,19 @@ class CartesianDmp:
         return DmpState(0.0, 1.0, y.copy(), np.zeros(3), r.copy(), np.zeros(3))
 
     def forcing(self, x: float) -> FloatArray:
-        """The forcing term (6,) at phase ``x``: position, then orientation."""
+        """The forcing term (6,) at phase ``x``: position, then orientation; zero past the
+        demonstration's end (``x`` below the last basis centre, ``s > tau``), where the DMP is
+        its spring-damper settling on the goal. Without that cut the normalized basis hands the
+        whole mixture to the last basis function, whose weight fits only the last samples
+        (thousands, either sign), and the rollout runs away from the goal (measured on the square
+        demonstration: 4 mm off 0.3 s past ``tau``, 60 mm after 1.4 s)."""
+        if len(self.centres_) and x < float(self.centres_[-1]) * END_PHASE_MARGIN:
+            return np.zeros(self.weights_.shape[1])
+        return self._mixture(x) * x
+
+    def _mixture(self, x: float) -> FloatArray:
         psi = np.exp(-self.widths_ * (x - self.centres_) ** 2)
-        return (psi @ self.weights_) * (x / (float(psi.sum()) + 1e-300))
+        return (psi @ self.weights_) / (float(psi.sum()) + 1e-300)
 
     def step(self, state: DmpState, ds: float) -> DmpState:
         """Advance a state by ``ds`` seconds of DMP time (>= 0), in place; returns it."""
