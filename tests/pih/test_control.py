@@ -59,3 +59,16 @@ def test_offset_table_interpolates_and_holds_the_ends():
     table = OffsetTable(0.1, np.array([[0.0] * 6, [1.0] * 6, [3.0] * 6]))
     assert np.allclose(table.at(0.05), 0.5) and np.allclose(table.at(0.15), 2.0)
     assert np.allclose(table.at(-1.0), 0.0) and np.allclose(table.at(9.0), 3.0)
+
+
+def test_past_the_demonstrations_end_the_plan_holds_the_goal():
+    ctl = controller()
+    pose = ctl.start_tcp2base()
+    while not ctl.finished():  # the TCP follows the target: no tracking error, no phase stopping
+        pose, _ = ctl.tick(0.05, pose, np.zeros(6))
+    at_end = ctl.plan_in_hole(ctl.state.s)
+    for _ in range(100):  # 5 s past the end (the seat phase runs there)
+        pose, ff = ctl.tick(0.05, pose, np.zeros(6))
+    assert ctl.state.s > ctl.duration_s + 4.9
+    assert np.allclose(ctl.plan_in_hole(ctl.state.s), at_end) and np.allclose(pose, at_end) and not ff.any()
+    assert np.linalg.norm(at_end[:3, 3] - ctl.dmp.goal_position) < 1e-4

@@ -68,3 +68,18 @@ def test_a_dmp_without_forcing_is_a_critically_damped_spring():
         gaps.append(float(np.linalg.norm(st.y - dmp.goal_position)))
     assert all(b <= a + 1e-12 for a, b in itertools.pairwise(gaps))  # no overshoot
     assert gaps[-1] < 1e-5
+
+
+def test_past_its_end_the_shipped_square_demonstrations_dmp_stays_at_its_goal():
+    """The forcing term ends with the demonstration: before, the last basis function's weight
+    (thousands, fitted to the last samples) carried the rollout 4 mm off the goal 0.3 s past
+    tau and 60 mm after 1.4 s, which pulled the square peg out of its seat."""
+    from pathlib import Path
+
+    from skills.pih.demo_file import load_demonstration
+
+    d = load_demonstration(Path(__file__).resolve().parents[2] / "missions" / "assets" / "pih_square_demo.csv")
+    dmp = CartesianDmp().fit(d.t_s, d.position_m, d.q_xyzw)
+    assert not np.any(dmp.forcing(float(dmp.centres_[-1]) * 0.99))
+    times, ys, _ = dmp.rollout(0.008, extra_s=1.5)
+    assert np.abs(ys[times >= dmp.tau_s] - dmp.goal_position).max() < 5e-4
