@@ -92,9 +92,11 @@ def test_the_square_peg_mission_succeeds_and_a_seed_repeats_exactly(tmp_path):
         assert proc.returncode == 0, proc.stdout + proc.stderr
         runs.append(rrd)
     s = summarize(runs[0])
-    # the square peg wedges 1-2 mm short of the bottom (~10 N across the hole; docs/peg_in_hole.md
-    # lists this as not met): in the hole, at least 87.5% of its depth, not yet seated
-    assert s.figures["max_insertion_depth_mm"] >= s.figures["hole_depth_mm"] - 2.5 and s.figures["hole"] == "square_1"
+    # seated: the true tip within 0.5 mm of the bottom (19.75 of 20 mm on this seed; 19.3-20.0 mm over
+    # the 25 seeds of the campaign, docs/peg_in_hole.md), the peak force well under the 50 N limit
+    assert s.figures["max_insertion_depth_mm"] >= s.figures["hole_depth_mm"] - 0.5 and s.figures["hole"] == "square_1"
+    insert = next(p for p in s.phases if p.state == "insert/peg_in")
+    assert insert.outcome == "inserted" and insert.peak_force_n is not None and insert.peak_force_n < 50
     a = [r["Scalars:scalars"] for r in read_rows(runs[0], "/plots/force_n")]
     b = [r["Scalars:scalars"] for r in read_rows(runs[1], "/plots/force_n")]
     assert a == b
