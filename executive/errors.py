@@ -42,6 +42,11 @@ class MissionError(ChargehandError):
         self.diagnostics = sorted(set(diagnostics))
         super().__init__("\n".join(str(d) for d in self.diagnostics))
 
+    def __reduce__(self) -> tuple[type[MissionError], tuple[list[Diagnostic]]]:
+        """Pickled with its diagnostics (a campaign's worker process sends it to the parent;
+        the default would rebuild it from the message text, one character per problem)."""
+        return (type(self), (self.diagnostics,))
+
 
 class RegistryError(ChargehandError):
     """A skill, backend or command is unknown or failed to load."""

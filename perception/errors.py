@@ -52,6 +52,10 @@ class TagNotFound(PerceptionError):
         self.reason = reason
         self.detail = detail
 
+    def __reduce__(self) -> tuple[type[TagNotFound], tuple[NotFoundReason, str]]:
+        """Pickled with its reason and detail (it may cross a process boundary)."""
+        return (type(self), (self.reason, self.detail))
+
 
 class CalibrationError(PerceptionError):
     """A camera or hand-eye calibration could not be computed from the given data."""

@@ -83,7 +83,7 @@ class _RemoteEvent:
 
 
 def _trial_task(mission_path: str, overrides: list[Any], trial: Trial, rrd_path: str | None, cwd: str,
-                flag: Any) -> dict[str, Any]:
+                flag: Any, expected_sha256: str | None = None) -> dict[str, Any]:
     """One trial in a Ray worker: the local engine's worker function, watched by ``flag``."""
     from executive.campaign import worker
 
@@ -91,7 +91,7 @@ def _trial_task(mission_path: str, overrides: list[Any], trial: Trial, rrd_path:
         os.chdir(cwd)  # relative paths in the mission resolve as on the driver
     worker._STOP = (_RemoteEvent(flag, 1), _RemoteEvent(flag, 2))
     try:
-        return worker.run_trial(mission_path, overrides, trial, rrd_path)
+        return worker.run_trial(mission_path, overrides, trial, rrd_path, expected_sha256)
     finally:
         worker._STOP = None
 
@@ -118,7 +118,8 @@ def _init(ray: Any, address: str | None, jobs: int) -> None:
 
 def run_trials(mission_path: str, overrides: Sequence[Any], trials: Sequence[Trial],
                rrd_paths: Sequence[str | None], booked: Callable[[Trial, dict[str, Any], str | None], None],
-               stop_level: Callable[[], int], *, address: str | None = None, jobs: int = 1) -> list[dict[str, Any]]:
+               stop_level: Callable[[], int], *, address: str | None = None, jobs: int = 1,
+               expected_sha256: str | None = None) -> list[dict[str, Any]]:
     """Run ``trials`` as Ray tasks and call ``booked(trial, row, rrd)`` for each as it ends.
 
     ``stop_level()`` says whether the user asked to stop (0 no, 1 preempt, 2 hard stop); it is
@@ -145,7 +146,7 @@ def run_trials(mission_path: str, overrides: Sequence[Any], trials: Sequence[Tri
         while pending or (queue and level == 0):
             while queue and level == 0 and len(pending) < window:  # a bounded window: a stop needs no cancels
                 t, rrd = queue.pop()
-                ref = task.remote(mission, list(overrides), t, rrd, cwd, flag)
+                ref = task.remote(mission, list(overrides), t, rrd, cwd, flag, expected_sha256)
                 refs[ref] = (t, rrd)
                 pending.append(ref)
             done, pending = ray.wait(pending, num_returns=len(pending), timeout=POLL_S)

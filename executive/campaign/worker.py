@@ -4,6 +4,7 @@ forwards Ctrl-C through two events (preempt, then hard stop)."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 import signal
 import threading
@@ -50,8 +51,13 @@ def not_run(trial: Trial, reason: str) -> dict[str, Any]:
             "failed_state": "", "failure": reason}
 
 
+def mission_sha256(path: str) -> str:
+    """The mission file's sha256 (hex): what a campaign's trials must all run."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def run_trial(mission_path: str, overrides: list[str | tuple[str, str]], trial: Trial,
-              rrd_path: str | None) -> dict[str, Any]:
+              rrd_path: str | None, expected_sha256: str | None = None) -> dict[str, Any]:
     """Run ``trial`` once (in a worker process, or in-process from a test) and return its row:
     seed, fault, drawn values, outcome, exit code, failing state and reason, times and the
     backend's summary figures (the peak measured forces and the corrections from
@@ -61,6 +67,16 @@ def run_trial(mission_path: str, overrides: list[str | tuple[str, str]], trial: 
 
     if _STOP is not None and _STOP[0].is_set():
         return not_run(trial, "interrupted")
+    if expected_sha256 is not None:
+        try:
+            now = mission_sha256(mission_path)
+        except OSError as exc:
+            now = f"unreadable ({exc.strerror})"
+        if now != expected_sha256:  # edited during the campaign, or another file on this node
+            why = (f"the mission file {mission_path} is not the one the campaign checked (sha256 "
+                   f"{expected_sha256[:12]}, now {now[:12]}): edited during the campaign? start a new one "
+                   "(-o another folder)")
+            return {**not_run(trial, why), "outcome": "error", "exit_code": 2}
     backends = load_backends()
     t_wall = time.time()
     t_cpu = time.process_time()

@@ -25,7 +25,7 @@ from executive.campaign.progress import Progress
 from executive.campaign.results import ResultsDir, is_safe, summarize, wilson_interval
 from executive.campaign.stats import phase_names
 from executive.campaign.trials import MAX_SEED, MAX_SEEDS, Trial, parse_randomize, parse_seeds, plan
-from executive.campaign.worker import init_worker, not_run, run_trial
+from executive.campaign.worker import init_worker, mission_sha256, not_run, run_trial
 from executive.cli.campaign_engine import add_engine_args, check_engine, run_on_ray
 from executive.cli.commands import add_override_args, overrides_of
 from executive.cli.fault_args import add_fault_args
@@ -77,6 +77,7 @@ class CampaignCommand:
         labels = [s.label for s in parse_faults(args.faults)]
         skills, backends = load_skills(), load_backends()
         mission = load_mission(args.mission, skills, backends, overrides)  # all checks, before any run
+        args.mission_sha256 = mission_sha256(args.mission)  # every trial checks it runs this file
         for r in ranges:  # validated like --set, at both ends of the range
             for end in (r.low, r.high):
                 value = int(end) if r.integer else end
@@ -87,7 +88,8 @@ class CampaignCommand:
         trials = plan(seeds, labels, ranges)
         results = None
         if args.output:
-            config = {"mission": str(Path(args.mission).resolve()), "set": list(args.overrides),
+            config = {"mission": str(Path(args.mission).resolve()), "mission_sha256": args.mission_sha256,
+                      "set": list(args.overrides),
                       "backend": args.backend or "", "randomize": sorted(args.randomize), "faults": labels}
             results = ResultsDir(args.output, config, [r.key for r in ranges], [r.key for r in ranges if r.integer],
                                  phase_names(mission.root))
@@ -202,7 +204,7 @@ class CampaignCommand:
             futures = {}
             for t in trials:
                 rrd = self._rrd_path(args, mission, t, results)
-                futures[pool.submit(run_trial, args.mission, overrides, t, rrd)] = (t, rrd)
+                futures[pool.submit(run_trial, args.mission, overrides, t, rrd, args.mission_sha256)] = (t, rrd)
             pending = set(futures)
             while pending:
                 done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)

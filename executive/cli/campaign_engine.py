@@ -42,4 +42,4 @@ def run_on_ray(args: argparse.Namespace, overrides: Sequence[Any], trials: Seque
     from executive.campaign.ray_engine import run_trials
 
     return run_trials(args.mission, overrides, trials, rrd_paths, booked, _stop_level, address=args.address,
-                      jobs=args.jobs)
+                      jobs=args.jobs, expected_sha256=getattr(args, "mission_sha256", None))

@@ -29,3 +29,7 @@ class PartNotFound(PerceptionError):
         super().__init__(f"part not found ({cause.value}): {detail}")
         self.cause = cause
         self.detail = detail
+
+    def __reduce__(self) -> tuple[type[PartNotFound], tuple[NotFoundCause, str]]:
+        """Pickled with its cause and detail (it may cross a process boundary)."""
+        return (type(self), (self.cause, self.detail))

@@ -12,7 +12,7 @@ from executive.campaign.results import is_safe, percentiles
 from executive.campaign.trials import RandomRange, parse_randomize
 from executive.cli.campaign_cmd import parse_seeds, wilson_interval
 from executive.errors import ChargehandError
-from tests.executive.helpers import chargehand, rrd_verify
+from tests.executive.helpers import REPO, chargehand, rrd_verify
 
 
 def test_campaign_on_the_mock_reports_every_seed():
@@ -128,3 +128,27 @@ def test_percentiles_and_safety():
     assert not is_safe({**row, "final_tip_depth_mm": 3.0})  # failed with the plug in the socket
     assert not is_safe({**row, "peak_true_force_n": 151.0})
     assert not is_safe({**row, "outcome": "error"})
+
+
+def test_an_edited_mission_is_never_mixed_into_a_campaign(tmp_path: Path):
+    """The campaign records the mission's sha256: a trial whose worker reads another file (edited
+    meanwhile, or another copy on a cluster node) does not run, and a rerun into the folder after
+    an edit is refused as another configuration."""
+    from executive.campaign.trials import Trial
+    from executive.campaign.worker import mission_sha256, run_trial
+
+    mission = tmp_path / "m.yaml"
+    mission.write_text((REPO / "missions/mock_demo.yaml").read_text())
+    sha = mission_sha256(str(mission))
+    ok = run_trial(str(mission), [], Trial(0), None, sha)
+    assert ok["outcome"] in ("succeeded", "failed")
+    mission.write_text(mission.read_text() + "\n# edited\n")
+    row = run_trial(str(mission), [], Trial(1), None, sha)
+    assert row["outcome"] == "error" and row["exit_code"] == 2 and "edited during the campaign" in row["failure"]
+    out = tmp_path / "c"
+    mission.write_text((REPO / "missions/mock_demo.yaml").read_text())
+    assert chargehand("campaign", str(mission), "--seeds", "0:1", "-o", str(out)).returncode in (0, 1)
+    assert json.loads((out / "campaign.json").read_text())["mission_sha256"] == sha
+    mission.write_text(mission.read_text() + "\n# edited\n")
+    again = chargehand("campaign", str(mission), "--seeds", "0:2", "-o", str(out))
+    assert again.returncode == 2 and "another configuration" in again.stderr
