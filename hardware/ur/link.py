@@ -5,7 +5,7 @@ The link process receives every RTDE package at the controller rate, answers eac
 keepalive and sends command frames the moment the driver makes them. Every package goes to
 shared memory; the driver's thread (:class:`Link`) is woken for every package while a motion
 runs, otherwise only for packages with news (status, safety, the script's registers), a wrench
-above the watch levels the robot set, or a 50 Hz heartbeat; readers of the state between those
+above the watch levels the robot set, or a 10 Hz heartbeat; readers of the state between those
 (:meth:`Link.refresh`) take the newest package. Either way the robot's hook (status, force
 guard, limits) sees each package it acts on once, in order.
 It ends with a fault (reported to the driver) when more than ``max_missed`` periods pass without
@@ -235,7 +235,7 @@ class Link:
 
     def watch(self, dense: bool, force_n: float, torque_nm: float) -> None:
         """Which packages wake the driver's thread: every one (``dense``), or only those with
-        news, a wrench above ``force_n`` / ``torque_nm`` (N, N m, norms), and a 50 Hz heartbeat.
+        news, a wrench above ``force_n`` / ``torque_nm`` (N, N m, norms), and a 10 Hz heartbeat.
         Sent to the link process only when it changes."""
         want = (bool(dense), float(force_n), float(torque_nm))
         if want != self._watch:

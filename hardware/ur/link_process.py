@@ -34,7 +34,7 @@ from hardware.ur.rtde_client import RtdeClient, RtdeProtocolError, RtdeTimeout
 _TIMESTAMP = struct.Struct(">d")
 _WRENCH = struct.Struct(">6d")
 #: without news, the driver still gets a package this often (health counters, liveness)
-HEARTBEAT_S = 0.02
+HEARTBEAT_S = 0.1
 
 
 def _field_slices(names: list[str], types: list[str]) -> dict[str, slice]:

@@ -67,7 +67,7 @@ def _latency_periods(robot: UrRobot, trials: int) -> tuple[list[float], list[flo
                 s = robot._last
             if s is not None and q0 is not None and s.received_s > t0 and np.abs(s.target_q - q0).max() > 1e-7:
                 seen = s.received_s
-            time.sleep(0.0002)
+            time.sleep(0.001)  # the sample carries its own reception time: coarse polling is exact
         if seen is not None:
             motion.append((seen - t0) / period)
         if robot.ack_latencies_s:

@@ -110,7 +110,7 @@ def test_at_rest_the_driver_wakes_rarely_yet_reads_the_newest_state():
             time.sleep(0.008)
         window = time.monotonic() - t0
         woken = len(calls) - len(times)  # the hook also runs for the packages state() read
-        # 500 packages a second; at rest the link thread sees the 50 Hz heartbeat, not all of them
+        # 500 packages a second; at rest the link thread sees the 10 Hz heartbeat, not all of them
         assert woken < 0.3 * 500 * window, (woken, window)
         # every state() read a package newer than the last (the controller clock advances 8 ms)
         steps = np.diff(times)
