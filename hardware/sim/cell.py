@@ -32,6 +32,7 @@ from hardware.sim.faults import CellFaults
 from hardware.sim.field import FieldEffects
 from hardware.sim.port import CoverDetent, tag2cover_closed
 from hardware.sim.randomize import Scenario, make_scenario, port2base_from
+from hardware.sim.render import START_TIMEOUT_S as RENDER_TIMEOUT_S
 from hardware.sim.render import RenderProcess, SceneState
 from hardware.sim.scene import ARM_JOINTS, build_scene
 from hardware.sim.tool import MOUNT_JOINTS, CompliantTool, tcp2flange_nominal
@@ -289,7 +290,7 @@ class ChargingCell:
         rendered here, or by the render process once :meth:`start_render_process` ran (then
         this waits for it)."""
         if self._renderer is not None:
-            return self.request_frame().result()
+            return self.request_frame().result(RENDER_TIMEOUT_S)
         return CameraFrame(self.faults.image(self.render(), self.time_s), self.intrinsics, self.time_s)
 
     def start_render_process(self) -> None:

@@ -73,6 +73,8 @@ def outline_px(tag2camera: FloatArray, camera_matrix: FloatArray, dist: FloatArr
     return np.asarray(pts, dtype=np.float64).reshape(-1, 2)
 
 
+FRAME_TIMEOUT_S = 60.0
+"""Longest wait for a requested camera frame (the first one starts the sim's render process), s."""
 _MISMATCH = (NotFoundReason.TOO_FEW_MATCHES, NotFoundReason.TOO_FEW_INLIERS)
 """Detector failures of a frame that has features, but not the template's."""
 
@@ -164,7 +166,7 @@ class LocatePort(Skill[LocateParams]):
     def _take(self, ctx: SkillContext) -> None:
         """Use the finished detection: publish the frame, and the tag pose in base."""
         assert self._pending is not None
-        frame, camera, det, error = self._pending.result()
+        frame, camera, det, error = self._pending.result(timeout=0)  # done: the tick checked
         self._pending = None
         p = self.params
         ctx.publish(tm.Image("camera/image", frame.image_rgb))
@@ -221,7 +223,7 @@ def _detect(pending: PendingFrame | None, robot: Any, tag: TagParams, prior: Flo
             ) -> tuple[CameraFrame, Any, Any, PerceptionError | None]:
     """One frame and its detection: ``(frame, perception camera, detection or None, the
     detector's error or None)``. Waits for the frame (``pending``, else ``robot.capture()``)."""
-    frame = pending.result() if pending is not None else robot.capture()
+    frame = pending.result(FRAME_TIMEOUT_S) if pending is not None else robot.capture()
     camera = perception_camera(frame.intrinsics)
     try:
         det = tag_detector(tag).detect(frame_image(frame), camera, predicted_tag2camera=prior)

@@ -135,7 +135,7 @@ class LocatePart(Skill[LocatePartParams]):
             return RUNNING
         pending, self._pending = self._pending, None
         try:
-            est = pending.result()
+            est = pending.result(timeout=0)  # done: checked above
         except PartNotFound as exc:
             self._last = str(exc)
             ctx.log("warning", f"depth frame {self._tried}: {exc}")
