@@ -301,8 +301,8 @@ class Link:
                             self._post(("alive",))
                             last_alive = sample.received_s
                 elif not ready:
-                    if not self._proc.is_alive():
-                        raise HardwareFault("the link process died")
+                    if not self._proc.is_alive():  # its last word may have come after the poll
+                        raise HardwareFault(self._last_word() or "the link process died")
                     self._post(("alive",))
                 if conn_fd in ready:
                     while self._conn.poll():
