@@ -5,7 +5,7 @@ The link process receives every RTDE package at the controller rate, answers eac
 keepalive and sends command frames the moment the driver makes them. Every package goes to
 shared memory; the driver's thread (:class:`Link`) is woken for every package while a motion
 runs, otherwise only for packages with news (status, safety, the script's registers), a wrench
-above the watch levels the robot set, or a 10 Hz heartbeat; readers of the state between those
+above the watch levels the robot set, or a heartbeat; readers of the state between those
 (:meth:`Link.refresh`) take the newest package. Either way the robot's hook (status, force
 guard, limits) sees each package it acts on once, in order.
 It ends with a fault (reported to the driver) when more than ``max_missed`` periods pass without
@@ -45,6 +45,12 @@ def recipe(raw_wrench: bool) -> tuple[str, ...]:
     """The output recipe: :data:`OUTPUTS`, with ``ft_raw_wrench`` before the news fields."""
     head = OUTPUTS[:len(OUTPUTS) - len(NEWS)]
     return (*head, *([RAW_WRENCH] if raw_wrench else []), *NEWS)
+#: at rest, without news, the driver still gets a package this often (health counters, liveness), s
+HEARTBEAT_S = 0.1
+#: during a motion, the driver gets a package at least this often (every one at 125 Hz, every
+#: 4th at 500 Hz): its motion checks (braking distance, progress) run at this rate; the force
+#: and torque limits and the guard are watched on every package by the link process, s
+MOTION_TICK_S = 0.0075
 #: the link process stops keeping the arm alive when the driver process says nothing this long
 DRIVER_SILENCE_S = 1.0
 
@@ -197,7 +203,7 @@ class Link:
         self._decode: Decoder | None = None
         self._deliver_lock = threading.Lock()
         self._delivered = -1.0
-        self._watch: tuple[bool, float, float] | None = None
+        self._watch: tuple[float, float, float] | None = None
         from hardware.ur.link_process import run_link
 
         self._proc = ctx.Process(target=run_link, args=(child, child_ticks, self._meta, self._raw, spec),
@@ -233,11 +239,11 @@ class Link:
         urgent one first; a motion replaces motions not sent yet)."""
         self._post(("frame", frame, motion, urgent))
 
-    def watch(self, dense: bool, force_n: float, torque_nm: float) -> None:
-        """Which packages wake the driver's thread: every one (``dense``), or only those with
-        news, a wrench above ``force_n`` / ``torque_nm`` (N, N m, norms), and a 10 Hz heartbeat.
-        Sent to the link process only when it changes."""
-        want = (bool(dense), float(force_n), float(torque_nm))
+    def watch(self, tick_s: float, force_n: float, torque_nm: float) -> None:
+        """Which packages wake the driver's thread: those with news, a wrench above
+        ``force_n`` / ``torque_nm`` (N, N m, norms), and at least one every ``tick_s`` (0: every
+        package). Sent to the link process only when it changes."""
+        want = (float(tick_s), float(force_n), float(torque_nm))
         if want != self._watch:
             self._watch = want
             self._post(("watch", *want))

@@ -4,10 +4,11 @@ Runs with SCHED_FIFO when allowed and a frozen garbage collector; never imports 
 Messages to the driver: ``("ready", version, reverse_port, scheduling)``, ``("attached",)``,
 ``("lost", text)``, ``("fault", text)``; each package goes into shared memory plus a one-byte
 tick (a raw write on the tick pipe). From the driver: ``("frame", bytes, motion, urgent)``,
-``("accept",)``, ``("detach",)``, ``("alive",)``, ``("watch", dense, force_n, torque_nm)``,
-``("stop",)``. The driver is ticked for every package while it asks for them (``dense``: a
-motion runs), else for packages with news (status, safety, the script's registers), a wrench
-over its watch levels, or after ``HEARTBEAT_S``; the newest package is always in shared memory.
+``("accept",)``, ``("detach",)``, ``("alive",)``, ``("watch", tick_s, force_n, torque_nm)``,
+``("stop",)``. The driver is ticked for packages with news (status, safety, the script's
+registers), a wrench over its watch levels (checked on every package), and at least one per
+``tick_s`` (the robot asks for ``MOTION_TICK_S`` during a motion, ``HEARTBEAT_S`` at rest, 0 for
+every package); the newest package is always in shared memory.
 The script gets one keepalive per package, and every command frame the moment it arrives: the
 script drains what arrived before its cycle, so a command reaches the arm in the next control
 cycle.
@@ -33,8 +34,6 @@ from hardware.ur.rtde_client import RtdeClient, RtdeProtocolError, RtdeTimeout
 
 _TIMESTAMP = struct.Struct(">d")
 _WRENCH = struct.Struct(">6d")
-#: without news, the driver still gets a package this often (health counters, liveness)
-HEARTBEAT_S = 0.1
 
 
 def _field_slices(names: list[str], types: list[str]) -> dict[str, slice]:
@@ -122,7 +121,7 @@ class _Loop:
         self.max_gap = 0.0
         # which packages wake the driver: all while it asks ("dense": a motion runs), else those
         # with news (status, safety, registers), a wrench over its watch levels, and a heartbeat
-        self.dense = True
+        self.tick_s = 0.0  # at least one package per tick_s wakes the driver (0: every one)
         self.watch_force_n = self.watch_torque_nm = 0.0
         self.last_tick_s = 0.0
         self.last_news = b""
@@ -198,7 +197,7 @@ class _Loop:
 
     def _wakes_driver(self, payload: bytes, now: float) -> bool:
         news = payload[self.news_at:]
-        wake = self.dense or news != self.last_news or now - self.last_tick_s >= HEARTBEAT_S
+        wake = news != self.last_news or now - self.last_tick_s >= self.tick_s
         if not wake:
             fx, fy, fz, mx, my, mz = _WRENCH.unpack_from(payload, self.wrench_at)
             wake = (fx * fx + fy * fy + fz * fz > self.watch_force_n ** 2
@@ -230,7 +229,7 @@ class _Loop:
                 else:
                     self.queue.append((frame, motion))
             elif msg[0] == "watch":
-                _, self.dense, self.watch_force_n, self.watch_torque_nm = msg
+                _, self.tick_s, self.watch_force_n, self.watch_torque_nm = msg
             elif msg[0] in ("accept", "detach"):
                 self.accepting, self.queue = msg[0] == "accept", collections.deque()
                 if self.sock is not None:

@@ -34,7 +34,7 @@ from hardware.transforms import FloatArray
 from hardware.ur import frames as fr
 from hardware.ur import rtde_types as rt
 from hardware.ur.config import UrConfig
-from hardware.ur.link import Sample
+from hardware.ur.link import HEARTBEAT_S, MOTION_TICK_S, Sample
 from hardware.ur.poses import pose_matrix, pose_vector
 from hardware.ur.session import Session
 
@@ -86,6 +86,7 @@ class UrRobot(Robot):
         self._interim_offset: np.ndarray | None = None
         self._pc_offset = np.zeros(6)
         self._watch_offset: np.ndarray | None = None
+        self._watch_guard: float | None = None
         self._watch_levels = (0.0, 0.0)
         self.ack_latencies_s: collections.deque[float] = collections.deque(maxlen=2000)
 
@@ -345,7 +346,7 @@ class UrRobot(Robot):
                 self._queue.append((self._seq, frame, motion))  # kept (tests read it); nothing to send to
             else:
                 if motion:
-                    link.watch(True, 0.0, 0.0)  # every package from now on: the motion is watched
+                    link.watch(0.0, 0.0, 0.0)  # every package until the next one sets the motion's levels
                 link.send(frame, motion, urgent)
             return self._seq
 
@@ -373,21 +374,25 @@ class UrRobot(Robot):
             return None  # frames went to the link process when they were made
 
     def _set_watch(self) -> None:
-        """Tell the link which packages must wake the driver: all while a motion runs (guard,
-        braking distance, progress) or the F/T is external; else those whose raw |F| / |M|
-        could exceed the limits once this driver's F/T offsets are taken off (norms, so any
-        frame), with 10% margin. Caller holds the lock."""
+        """Tell the link which packages must wake the driver: every one when the F/T is
+        external (not in the package); else those whose raw |F| / |M| could exceed the limits,
+        or the guard of a guarded motion, once this driver's F/T offsets are taken off (norms,
+        so any frame; 10% margin), and at least one per ``MOTION_TICK_S`` during a motion
+        (braking distance, progress) or per ``HEARTBEAT_S`` at rest. Caller holds the lock."""
         link = self.session.link
         if link is None:
             return
-        dense = self._status is MotionStatus.MOVING or self.config.ft_source == "external"
+        moving = self._status is MotionStatus.MOVING
+        guard = self._guard_n if moving and self._motion_kind in (fr.Mode.MOVEL, fr.Mode.SPEEDL) else None
         offset = self._interim_offset if self._interim_offset is not None else self._pc_offset
-        if offset is not self._watch_offset:  # offsets are replaced, never changed in place
+        if offset is not self._watch_offset or guard != self._watch_guard:  # offsets are replaced, not changed
             f_off, m_off = _norm3(offset[:3]), _norm3(offset[3:])
-            self._watch_levels = (max(0.0, 0.9 * (self._limits.max_force_n - f_off)),
+            force = self._limits.max_force_n if guard is None else min(self._limits.max_force_n, guard)
+            self._watch_levels = (max(0.0, 0.9 * (force - f_off)),
                                   max(0.0, 0.9 * (self._limits.max_torque_nm - m_off)))
-            self._watch_offset = offset
-        link.watch(dense, *self._watch_levels)
+            self._watch_offset, self._watch_guard = offset, guard
+        tick = 0.0 if self.config.ft_source == "external" else MOTION_TICK_S if moving else HEARTBEAT_S
+        link.watch(tick, *self._watch_levels)
 
     def _safety(self, s: Sample) -> None:
         if (s.safety_bits & _ESTOP_BITS or s.safety_mode in (6, 7)) and self._fault is None:
@@ -449,7 +454,8 @@ class UrRobot(Robot):
                 self._issue_stop(self._limits.max_tcp_accel_mps2, StopCause.FORCE_GUARD, reason, urgent=True)
         if self._motion_kind is fr.Mode.SPEEDL:
             vx, vy, vz = s.tcp_speed[:3].tolist()
-            k = math.sqrt(vx * vx + vy * vy + vz * vz) / (2 * self._limits.max_tcp_accel_mps2)
+            # braking distance, plus the travel until the next check (at least one per MOTION_TICK_S)
+            k = math.sqrt(vx * vx + vy * vy + vz * vz) / (2 * self._limits.max_tcp_accel_mps2) + MOTION_TICK_S
             x, y, z = s.tcp[:3].tolist()
             ahead = (x + vx * k, y + vy * k, z + vz * k)
             msg = lim.workspace_violation(self._limits, ahead, "velocity motion TCP (with its braking distance)")

@@ -1,6 +1,6 @@
-"""Which RTDE packages wake the driver's thread: every one while a motion runs; at rest only
-those with news (status, safety, the script's registers), a wrench near the limits, or the
-heartbeat; ``state()`` still reads the newest package. Unit tests of the link process's
+"""Which RTDE packages wake the driver's thread: those with news (status, safety, the script's
+registers), a wrench near the limits, and at least one per tick (8 ms during a motion, the
+heartbeat at rest); ``state()`` still reads the newest package. Unit tests of the link process's
 decision on packed packages, and one over real sockets."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pytest
 from hardware.interface import SafetyLimits
 from hardware.ur import link_process as lp
 from hardware.ur import rtde_types as rt
-from hardware.ur.link import NEWS, Decoder, LinkSpec, recipe
+from hardware.ur.link import HEARTBEAT_S, MOTION_TICK_S, NEWS, Decoder, LinkSpec, recipe
 from hardware.ur.robot import UrRobot
 from tests.ur.conftest import driver_config, start_emulator
 
@@ -29,7 +29,7 @@ def _loop(raw_wrench: bool = False) -> tuple[Any, list[str], list[str]]:
     types = [rt.OUTPUTS[n] if n in rt.OUTPUTS else ("DOUBLE" if "double" in n else "INT32") for n in names]
     spec = LinkSpec("127.0.0.1", 30004, 500.0, tuple(names), "127.0.0.1", 0, 3, 1.0, 20, 1.0, 0)
     loop = lp._Loop(None, _Ticks(), None, None, spec, _Rtde(types), None, 0)  # type: ignore[arg-type]
-    loop.dense = False
+    loop.tick_s = HEARTBEAT_S
     loop.watch_force_n, loop.watch_torque_nm = 100.0, 10.0
     return loop, names, types
 
@@ -80,9 +80,15 @@ def test_at_rest_only_news_a_high_wrench_or_the_heartbeat_wake_the_driver():
     # nothing new for the heartbeat period: a heartbeat
     same = _package(names, types, output_int_register_24=5)
     assert not loop._wakes_driver(same, 10.018)
-    assert loop._wakes_driver(same, 10.0161 + lp.HEARTBEAT_S)
-    loop.dense = True  # a motion runs: every package
-    assert loop._wakes_driver(same, 10.040) and loop._wakes_driver(same, 10.042)
+    assert loop._wakes_driver(same, 10.0161 + HEARTBEAT_S)
+    loop.tick_s = MOTION_TICK_S  # a motion runs: one package in four at 500 Hz, and every high wrench
+    t0 = 10.2
+    woke = [loop._wakes_driver(same, t0 + 0.002 * i) for i in range(1, 41)]
+    assert 8 <= sum(woke) <= 11, woke
+    assert loop._wakes_driver(_package(names, types, output_int_register_24=5,
+                                       actual_TCP_force=[95.0, 0, 45.0, 0, 0, 0]), t0 + 0.083)
+    loop.tick_s = 0.0  # every package (an external F/T sensor)
+    assert all(loop._wakes_driver(same, t0 + 0.1 + 0.002 * i) for i in range(5))
 
 
 @pytest.mark.sim
