@@ -25,7 +25,7 @@ from executive.campaign.progress import Progress
 from executive.campaign.results import ResultsDir, is_safe, summarize, wilson_interval
 from executive.campaign.stats import phase_names
 from executive.campaign.trials import MAX_SEED, MAX_SEEDS, Trial, parse_randomize, parse_seeds, plan
-from executive.campaign.worker import init_worker, mission_sha256, not_run, run_trial
+from executive.campaign.worker import init_worker, not_run, run_trial
 from executive.cli.campaign_engine import add_engine_args, check_engine, run_on_ray
 from executive.cli.commands import add_override_args, overrides_of
 from executive.cli.fault_args import add_fault_args
@@ -77,7 +77,7 @@ class CampaignCommand:
         labels = [s.label for s in parse_faults(args.faults)]
         skills, backends = load_skills(), load_backends()
         mission = load_mission(args.mission, skills, backends, overrides)  # all checks, before any run
-        args.mission_sha256 = mission_sha256(args.mission)  # every trial checks it runs this file
+        args.mission_sha256 = mission.text_sha256  # of the text just checked; every trial compares its file
         for r in ranges:  # validated like --set, at both ends of the range
             for end in (r.low, r.high):
                 value = int(end) if r.integer else end
