@@ -29,11 +29,17 @@ def add_override_args(parser: argparse.ArgumentParser) -> None:
                         help="override a value, validated like the file (repeatable), e.g. "
                              "--set limits.max_force_n=120 --set approach.params.speed_mps=0.05")
     parser.add_argument("--backend", help="run on this backend instead of robot.backend (mock, sim, ur)")
+    parser.add_argument("--preset", metavar="NAME", help="the simulated cell's conditions preset, e.g. field (the "
+                        "same as --set robot.settings.sim.field.preset=NAME; a --set of one field value wins)")
 
 
 def overrides_of(args: argparse.Namespace) -> list[str | tuple[str, str]]:
-    """``--set`` values, then ``--backend`` as an override that messages name as such."""
-    out: list[str | tuple[str, str]] = list(args.overrides)
+    """``--preset``, then ``--set`` values, then ``--backend``, as overrides that messages name as
+    given on the command line."""
+    out: list[str | tuple[str, str]] = []
+    if getattr(args, "preset", None):
+        out.append((f"--preset {args.preset}", f"robot.settings.sim.field.preset={args.preset}"))
+    out.extend(args.overrides)
     if getattr(args, "backend", None):
         out.append((f"--backend {args.backend}", f"robot.backend={args.backend}"))
     return out
