@@ -127,9 +127,11 @@ class DmpController:
         """Where the execution starts: the DMP start with the learned offset, in base."""
         return self.hole2base @ self.plan_in_hole(0.0, self.dmp.start())
 
-    def tick(self, dt_s: float, tcp2base: FloatArray, wrench_tcp: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def tick(self, dt_s: float, tcp2base: FloatArray, wrench_tcp: FloatArray,
+             hold_admittance: bool = False) -> tuple[FloatArray, FloatArray]:
         """One control period: returns the TCP target (4, 4) in base and its feed-forward twist
-        (6,) in base. Non-blocking."""
+        (6,) in base. ``hold_admittance``: keep the admittance offset as it is (a push that
+        wants the force, like the seat, must not be backed off from). Non-blocking."""
         g = self.gains
         s = self.state.s
         ref = self.reference(s)
@@ -147,7 +149,8 @@ class DmpController:
         m = _deadband(err_hole[3:], g.torque_deadband_nm)
         rate = np.concatenate([g.force_gain_mps_per_n * f, g.torque_gain_radps_per_nm * m])
         before = self.delta.copy()
-        self.delta = self.delta + dt_s * (rate - self.delta / g.return_time_s)
+        if not hold_admittance:
+            self.delta = self.delta + dt_s * (rate - self.delta / g.return_time_s)
         self.delta[:3] = _clip_norm(self.delta[:3], g.max_offset_m)
         self.delta[3:] = _clip_norm(self.delta[3:], g.max_offset_rad)
         prev = self.plan_in_hole(s)

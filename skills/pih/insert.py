@@ -262,7 +262,9 @@ class DmpInsert(Skill[DmpInsertParams]):
         now = ctx.now_s()
         dt = now - self._last_now if now > self._last_now else DEFAULT_PERIOD_S
         self._last_now = now
-        target, ff = self._ctl.tick(dt, state.tcp2base, w)
+        # in the seat push the admittance holds: backing off along the axial force it builds would
+        # cancel the push (the target then had to travel 2-3 mm past the bottom to reach the seat force)
+        target, ff = self._ctl.tick(dt, state.tcp2base, w, hold_admittance=self._phase is _Phase.SEAT)
         if self._phase is _Phase.SEAT:
             if abs(float(f_hole[2])) >= p.seat_force_n or self._seat_m >= p.seat_travel_m:
                 ctx.robot.stop()

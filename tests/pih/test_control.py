@@ -42,6 +42,22 @@ def test_admittance_yields_to_the_excess_force():
     assert np.linalg.norm(ctl.delta[:3]) < 0.02 * np.linalg.norm(d[:3])
 
 
+def test_the_seat_push_holds_the_admittance():
+    """The seat presses the peg home: the force it builds must not back the target off (it did:
+    the target then travelled 2-3 mm past the bottom to reach the seat force)."""
+    ctl = controller()
+    pose = ctl.start_tcp2base()
+    for _ in range(50):
+        ctl.tick(0.008, pose, np.array([0.0, 0.0, -6.0, 0, 0, 0]))
+    held = ctl.delta.copy()
+    assert np.linalg.norm(held[:3]) > 0.0005
+    for _ in range(50):  # 8 N against the bottom while seating: the offset stays where it was
+        ctl.tick(0.008, pose, np.array([0.0, 0.0, -8.0, 0, 0, 0]), hold_admittance=True)
+    assert np.array_equal(ctl.delta, held)
+    ctl.tick(0.008, pose, np.array([0.0, 0.0, -8.0, 0, 0, 0]))
+    assert ctl.delta[2] < held[2]  # without the hold it backs off further
+
+
 def test_learning_adds_the_correction_to_the_next_run():
     ctl = controller()
     pose = ctl.start_tcp2base()
