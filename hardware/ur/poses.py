@@ -19,7 +19,8 @@ def pose_vector(pose: FloatArray) -> list[float]:
 def pose_matrix(vec: Sequence[float] | FloatArray) -> FloatArray:
     """UR's ``[x, y, z, rx, ry, rz]`` as a 4x4 pose."""
     v = np.asarray(vec, float)
-    out = np.eye(4)
+    out = np.empty((4, 4))
     out[:3, :3] = pin.exp3(v[3:6])
     out[:3, 3] = v[:3]
+    out[3] = (0.0, 0.0, 0.0, 1.0)
     return out

@@ -44,6 +44,12 @@ _ESTOP_BITS = ((1 << rt.SAFETY_BIT_ROBOT_ESTOP) | (1 << rt.SAFETY_BIT_EMERGENCY_
 _GUARD_BACKUP_PACKETS = 3
 
 
+def _to_tcp(wrench_base: FloatArray, tcp2base: FloatArray) -> FloatArray:
+    """A wrench (6,: N, N m) given in base axes, in the TCP's axes (same reference point): the
+    force and the moment rows times the TCP's rotation in one product (per package: no temporaries)."""
+    return (np.asarray(wrench_base, float).reshape(2, 3) @ tcp2base[:3, :3]).reshape(6)
+
+
 def _norm3(v: Any) -> float:
     """|v| of a 3-vector as a float (cheaper than numpy's norm at the controller rate)."""
     x, y, z = np.asarray(v, dtype=float)[:3].tolist()
@@ -484,14 +490,12 @@ class UrRobot(Robot):
         if self.config.ft_source == "external" and self.ft_sensor is not None:
             return np.asarray(self.ft_sensor.read()[1], float)
         base = s.raw_wrench if (self.config.ft_source == "raw_wrench" and s.raw_wrench is not None) else s.wrench
-        rot = tcp[:3, :3]
-        return np.concatenate([rot.T @ base[:3], rot.T @ base[3:]])
+        return _to_tcp(base, tcp)
 
     def _wrench_tcp(self, s: Sample, tcp: FloatArray) -> FloatArray:
         if self.config.ft_source == "tcp_force":
             base = s.wrench - self._interim_offset if self._interim_offset is not None else s.wrench
-            rot = tcp[:3, :3]
-            return np.concatenate([rot.T @ base[:3], rot.T @ base[3:]])
+            return _to_tcp(base, tcp)
         return self._raw_wrench_tcp(s, tcp) - self._pc_offset
 
     # ------------------------------------------------------------------ protective stop recovery

@@ -4,10 +4,14 @@
 - Command-to-motion latency in control periods: from a ``move_velocity`` call to the first
   RTDE package whose ``target_q`` moved (queued -> next package -> script -> controller).
 - Command acknowledgement latency (the script's register 24) in control periods.
-- The driver's CPU use (its process and its link process) as a fraction of one core, at rest
-  (a consumer reading the state at 125 Hz) and during a velocity motion (every package then
-  wakes the driver's checks), and the same for an idle Python process sleeping in the same
-  loop (the baseline). Target < 10%.
+- The driver's CPU use as a fraction of one core, at rest (a consumer reading the state at
+  125 Hz) and during a velocity motion (the driver's checks then wake at least every 8 ms):
+  the driver's own threads in this process and its link process (per thread, from
+  /proc through psutil) plus the CPU time spent inside the driver's calls (``state()``,
+  ``move_velocity()``) on the consumer's thread (``time.thread_time``). The consumer's own
+  loop (its sleeps and wake-ups: the executive's, not the driver's) is left out and shown
+  apart: the whole process plus link process, and an idle Python loop sleeping the same way
+  (the baseline). Target < 10%.
 
 Run: ``python tests/benchmarks/bench_ur.py [--quick]`` (or ``make bench``).
 """
@@ -16,8 +20,11 @@ from __future__ import annotations
 
 import statistics
 import sys
+import threading
 import time
 from pathlib import Path
+
+from typing import Any
 
 import numpy as np
 import psutil
@@ -36,6 +43,34 @@ def _cpu(procs: list[psutil.Process]) -> float:
         t = p.cpu_times()
         total += t.user + t.system
     return total
+
+
+class DriverCpu:
+    """The driver's CPU time (s): its threads in this process (every thread but the
+    consumer's), its link process, and the consumer thread's time inside driver calls."""
+
+    def __init__(self, link_pid: int) -> None:
+        self._me, self._link = psutil.Process(), psutil.Process(link_pid)
+        self._consumer = threading.get_native_id()
+        self.in_calls_s = 0.0
+
+    def call(self, fn: Any, *args: Any) -> Any:
+        """``fn(*args)`` on the consumer's thread, its CPU time counted as the driver's."""
+        t0 = time.thread_time()
+        try:
+            return fn(*args)
+        finally:
+            self.in_calls_s += time.thread_time() - t0
+
+    def threads_s(self) -> float:
+        return sum(t.user_time + t.system_time for t in self._me.threads() if t.id != self._consumer)
+
+    def link_s(self) -> float:
+        t = self._link.cpu_times()
+        return t.user + t.system
+
+    def total_s(self) -> float:
+        return self.threads_s() + self.link_s() + self.in_calls_s
 
 
 def _idle_baseline(window_s: float) -> float:
@@ -82,22 +117,28 @@ def _latency_periods(robot: UrRobot, trials: int) -> tuple[list[float], list[flo
     return motion, acks
 
 
-def _cpu_moving(robot: UrRobot, procs: list[psutil.Process], window_s: float) -> float:
-    """CPU fraction while the arm moves up and down at 10 mm/s (0.5 s each way)."""
-    c0, w0 = _cpu(procs), time.monotonic()
+def _cpu_moving(robot: UrRobot, procs: list[psutil.Process], driver: DriverCpu, window_s: float
+                ) -> tuple[float, float]:
+    """(driver, whole) CPU fractions while the arm moves up and down at 10 mm/s (0.5 s each way)."""
+    c0, d0, w0 = _cpu(procs), driver.total_s(), time.monotonic()
+    parts0 = (driver.threads_s(), driver.link_s(), driver.in_calls_s)
     sign = 1.0
     while time.monotonic() - w0 < window_s and not robot.fault:
         try:
-            robot.move_velocity(np.array([0.0, 0.0, 0.01 * sign, 0, 0, 0]), 0.5)
+            driver.call(robot.move_velocity, np.array([0.0, 0.0, 0.01 * sign, 0, 0, 0]), 0.5)
         except HardwareFault:
             break
         t1 = time.monotonic()
         while time.monotonic() - t1 < 0.5:
-            robot.state()
+            driver.call(robot.state)
             time.sleep(0.008)
         sign = -sign
     wall = time.monotonic() - w0
-    out = (_cpu(procs) - c0) / wall
+    out = ((driver.total_s() - d0) / wall, (_cpu(procs) - c0) / wall)
+    parts = [(b - a) / wall for a, b in zip(parts0, (driver.threads_s(), driver.link_s(), driver.in_calls_s),
+                                            strict=True)]
+    print(f"moving: driver threads {100 * parts[0]:.1f}%, link process {100 * parts[1]:.1f}%, its calls on the "
+          f"consumer's thread {100 * parts[2]:.1f}% of a core")
     if not robot.fault:
         robot.stop()
         time.sleep(0.3)
@@ -114,19 +155,23 @@ def measure(quick: bool = False) -> dict[str, float]:
         link = robot.session.link
         assert link is not None
         procs = [psutil.Process(), psutil.Process(link._proc.pid)]
+        driver = DriverCpu(link._proc.pid)
         time.sleep(0.5)
         p0, c0, w0 = link.health.packets, _cpu(procs), time.monotonic()
-        c_link0 = _cpu(procs[1:])
+        d0, c_link0 = driver.total_s(), driver.link_s()
         missed0 = link.health.missed_periods
         while time.monotonic() - w0 < window_s:
-            robot.state()  # a consumer at the executive's 125 Hz
+            driver.call(robot.state)  # a consumer at the executive's 125 Hz
             time.sleep(0.008)
         wall = time.monotonic() - w0
-        cpu = (_cpu(procs) - c0) / wall
-        cpu_link = (_cpu(procs[1:]) - c_link0) / wall
+        cpu_whole = (_cpu(procs) - c0) / wall
+        cpu = (driver.total_s() - d0) / wall
+        cpu_link = (driver.link_s() - c_link0) / wall
+        print(f"at rest: driver threads and calls {100 * (cpu - cpu_link):.1f}%, link process {100 * cpu_link:.1f}% "
+              "of a core")
         packets = link.health.packets - p0
         missed = link.health.missed_periods - missed0
-        cpu_moving = _cpu_moving(robot, procs, window_s / 2)
+        cpu_moving, cpu_moving_whole = _cpu_moving(robot, procs, driver, window_s / 2)
         motion, acks = _latency_periods(robot, trials)
         status = emu.status()
         fault = robot.fault or ""
@@ -135,7 +180,7 @@ def measure(quick: bool = False) -> dict[str, float]:
         emu.stop()
     baseline = _idle_baseline(min(window_s, 2.0))
     return {"packets": packets, "expected": wall * 500, "missed": missed, "cpu": cpu, "cpu_idle": baseline,
-            "cpu_moving": cpu_moving,
+            "cpu_whole": cpu_whole, "cpu_moving": cpu_moving, "cpu_moving_whole": cpu_moving_whole,
             "cpu_link": cpu_link,
             "motion_p50": statistics.median(motion) if motion else float("nan"),
             "motion_max": max(motion) if motion else float("nan"),
@@ -153,10 +198,12 @@ def main(quick: bool = False) -> list[tuple[str, str, str]]:
         ("command-to-motion latency (control periods, p50 / max)",
          f"{m['motion_p50']:.2f} / {m['motion_max']:.2f}", "<= 2"),
         ("command acknowledged by the script (control periods, p50)", f"{m['ack_p50']:.2f}", ""),
-        ("driver CPU at rest (process + link process) / one core",
-         f"{100 * m['cpu']:.1f}% (link process {100 * m['cpu_link']:.1f}%; idle loop {100 * m['cpu_idle']:.1f}%)",
-         "< 10%"),
+        ("driver CPU at rest (its threads, link process, its calls) / one core",
+         f"{100 * m['cpu']:.1f}% (link process {100 * m['cpu_link']:.1f}%)", "< 10%"),
         ("driver CPU during a velocity motion / one core", f"{100 * m['cpu_moving']:.1f}%", "< 10%"),
+        ("whole process + link process, at rest / moving (consumer loop in)",
+         f"{100 * m['cpu_whole']:.1f}% / {100 * m['cpu_moving_whole']:.1f}% (idle loop alone "
+         f"{100 * m['cpu_idle']:.1f}%)", ""),
         ("emulator cycles late / overruns", f"{m['emulator_late']} / {m['emulator_overruns']}", ""),
     ]
     if m["fault"]:
