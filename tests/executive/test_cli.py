@@ -60,6 +60,8 @@ def test_run_refuses_a_bad_mission_before_anything_moves(tmp_path: Path):
     (["--rate-hz", "600"], "--rate-hz: expected 1 to 500 Hz, found 600"),
     (["--set", "approach.params.speed_mps=fast"], "params.speed_mps: expected a number (m/s), found 'fast'"),
     (["--backend", "nosuch"], "robot.backend: backend 'nosuch' is not installed"),
+    (["--preset", "fild"], "--preset fild: robot.settings.sim.field.preset: expected one of 'off' or 'field', "
+                           "found 'fild'"),
 ])
 def test_run_refuses_bad_command_line_values(tmp_path: Path, args: list[str], message: str):
     proc = chargehand("run", "missions/mock_demo.yaml", "--no-rrd", *args)

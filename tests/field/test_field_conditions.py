@@ -82,6 +82,5 @@ def test_the_cell_under_the_preset_reports_its_distortion_and_moves_its_mount_an
 
 @pytest.mark.sim
 def test_the_ev_mission_succeeds_under_the_field_preset_on_seed_0():
-    proc = chargehand("run", "missions/ev_charging.yaml", "--no-rrd", "--quiet", "--set",
-                      "robot.settings.sim.field.preset=field")
+    proc = chargehand("run", "missions/ev_charging.yaml", "--no-rrd", "--quiet", "--preset", "field")
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr
