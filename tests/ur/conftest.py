@@ -4,6 +4,7 @@ ephemeral; a connected driver; and a hard time bound on every test (SIGALRM)."""
 
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import random
@@ -86,6 +87,13 @@ class EmulatorProcess:
                 self.proc.wait(5)
 
 
+def _end_with_parent() -> None:
+    """In the emulator's child before exec (Linux): SIGTERM when the process that started it
+    dies, so a test (or a benchmark script) that crashes or is killed leaves no emulator behind."""
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+
+
 def start_emulator(*args: str, camera: bool = False, rtde_30004: bool = False,
                    timeout_s: float = 60.0) -> EmulatorProcess:
     """``chargehand ur-emulator`` in a subprocess; returns once it listens."""
@@ -100,7 +108,8 @@ def start_emulator(*args: str, camera: bool = False, rtde_30004: bool = False,
     if not camera:
         cmd.append("--no-camera")
     log = open(log_path, "w")
-    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=REPO)
+    proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, text=True, cwd=REPO,
+                            preexec_fn=_end_with_parent)
     deadline = time.monotonic() + timeout_s
     while not ports_file.exists():
         if proc.poll() is not None or time.monotonic() > deadline:
