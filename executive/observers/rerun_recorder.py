@@ -50,6 +50,9 @@ VIEW_HZ = 30.0
 reads a 500 Hz arm; the last one before the end is always written. Series (``Scalars``: the
 wrench, the gate, the cycle) keep every sample."""
 FAILURE_ENTITY = "executive/failure"
+SHORT_STRIP_POINTS = 8
+"""Line strips of at most this many points (segments such as the tip's error to the socket
+axis, logged every few ticks) go in columns like the series; longer ones (paths) one by one."""
 __all__ = ["FAILURE_ENTITY", "FAILURE_PLOT", "RerunRecorder", "default_blueprint", "read_rows"]
 #: Outcomes that are failures whatever the skill declares (``timeout``: a state's timeout_s ran
 #: out; ``time_budget``: the run's budget did).
@@ -112,6 +115,11 @@ def _transform_columns(rows: list[np.ndarray]) -> Any:
     """``Transform3D`` columns of (4, 4) poses (metres)."""
     m = np.asarray(rows, dtype=np.float64)
     return rr.Transform3D.columns(translation=m[:, :3, 3], mat3x3=m[:, :3, :3])
+
+
+def _strip_columns(rows: list[tuple[np.ndarray, tuple[int, int, int]]]) -> Any:
+    """``LineStrips3D`` columns, one strip (metres) and its colour per row."""
+    return rr.LineStrips3D.columns(strips=[p for p, _ in rows], colors=np.array([c for _, c in rows], dtype=np.uint8))
 
 
 def _log_clear(rec: rr.RecordingStream, path: str, tick: int, time_s: float) -> bool:
@@ -336,7 +344,12 @@ class RerunRecorder(Observer):
         elif isinstance(r, tm.Points3D):
             log(r.path, rr.Points3D(r.positions, radii=r.radii_m, colors=_rgb(r.color_rgb)))
         elif isinstance(r, tm.LineStrip3D):
-            log(r.path, rr.LineStrips3D([r.points], colors=_rgb(r.color_rgb)))
+            points = np.asarray(r.points, dtype=np.float64)
+            if len(points) <= SHORT_STRIP_POINTS:  # a segment that moves every few ticks: in columns
+                color = r.color_rgb or (255, 255, 255)
+                self._buffer(r.path, (points, color), _strip_columns)
+            else:
+                log(r.path, rr.LineStrips3D([points], colors=_rgb(r.color_rgb)))
         elif isinstance(r, tm.Box3D):
             m = np.asarray(r.box2parent, dtype=np.float64)
             log(r.path, rr.Boxes3D(half_sizes=[r.half_sizes_m], centers=[m[:3, 3]],
