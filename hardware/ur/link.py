@@ -47,10 +47,12 @@ def recipe(raw_wrench: bool) -> tuple[str, ...]:
     return (*head, *([RAW_WRENCH] if raw_wrench else []), *NEWS)
 #: at rest, without news, the driver still gets a package this often (health counters, liveness), s
 HEARTBEAT_S = 0.1
-#: during a motion, the driver gets a package at least this often (every one at 125 Hz, every
-#: 4th at 500 Hz): its motion checks (braking distance, progress) run at this rate; the force
-#: and torque limits and the guard are watched on every package by the link process, s
-MOTION_TICK_S = 0.0075
+#: during a motion, the driver's checks (braking distance, progress) run on a package at least
+#: this often: the link thread is woken for one when no reader's ``state()`` ran them that
+#: recently (so a consumer at 125 Hz, every 8 ms, keeps them fresh by itself; without one,
+#: every 2nd package at 125 Hz, every 5th at 500 Hz); the force and torque limits and the
+#: guard are watched on every package by the link process, s
+MOTION_TICK_S = 0.0085
 #: the link process stops keeping the arm alive when the driver process says nothing this long
 DRIVER_SILENCE_S = 1.0
 
@@ -92,7 +94,11 @@ class LinkHealth:
 
 
 #: shared memory: a seqlock counter and the link's counters (doubles), then the raw package
-META_SLOTS = 6  # seq, received_s, packets, missed periods, max gap s, frames sent
+META_SLOTS = 7  # seq, received_s, packets, missed periods, max gap s, frames sent, checked_s
+#: the slot the driver process writes: the reception time (PC monotonic clock, s) of the newest
+#: package its hook has checked, by its thread or by a reader's refresh(); the link process
+#: skips the timed wake-up while a reader keeps the checks that fresh
+CHECKED_SLOT = 6
 RAW_BYTES = 4096
 
 
@@ -263,6 +269,7 @@ class Link:
                 return
             self._delivered = seq
             self.hook(sample)
+            self._meta[CHECKED_SLOT] = sample.received_s
 
     def _post(self, msg: tuple[Any, ...]) -> None:
         with self._send_lock:

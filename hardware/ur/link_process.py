@@ -8,7 +8,9 @@ tick (a raw write on the tick pipe). From the driver: ``("frame", bytes, motion,
 ``("stop",)``. The driver is ticked for packages with news (status, safety, the script's
 registers), a wrench over its watch levels (checked on every package), and at least one per
 ``tick_s`` (the robot asks for ``MOTION_TICK_S`` during a motion, ``HEARTBEAT_S`` at rest, 0 for
-every package); the newest package is always in shared memory.
+every package) unless a reader of the state (``Link.refresh``) had the driver's checks run on a
+package that recent (the driver writes its reception time in ``meta[CHECKED_SLOT]``); the
+newest package is always in shared memory.
 The script gets one keepalive per package, and every command frame the moment it arrives: the
 script drains what arrived before its cycle, so a command reaches the arm in the next control
 cycle.
@@ -28,7 +30,7 @@ from typing import Any
 from hardware.errors import HardwareFault
 from hardware.ur import frames as fr
 from hardware.ur import rtde_types as rt
-from hardware.ur.link import DRIVER_SILENCE_S, NEWS, RAW_WRENCH, LinkSpec, write_package
+from hardware.ur.link import CHECKED_SLOT, DRIVER_SILENCE_S, NEWS, RAW_WRENCH, LinkSpec, write_package
 from hardware.ur.realtime import child_process_signals, make_current_thread_realtime, quiet_garbage_collector
 from hardware.ur.rtde_client import RtdeClient, RtdeProtocolError, RtdeTimeout
 
@@ -197,7 +199,8 @@ class _Loop:
 
     def _wakes_driver(self, payload: bytes, now: float) -> bool:
         news = payload[self.news_at:]
-        wake = news != self.last_news or now - self.last_tick_s >= self.tick_s
+        # timed wake-ups only when no reader's refresh() had the checks run on a package this recent
+        wake = news != self.last_news or now - max(self.last_tick_s, self.meta[CHECKED_SLOT]) >= self.tick_s
         if not wake:
             fx, fy, fz, mx, my, mz = _WRENCH.unpack_from(payload, self.wrench_at)
             wake = (fx * fx + fy * fy + fz * fz > self.watch_force_n ** 2

@@ -460,8 +460,10 @@ class UrRobot(Robot):
                 self._issue_stop(self._limits.max_tcp_accel_mps2, StopCause.FORCE_GUARD, reason, urgent=True)
         if self._motion_kind is fr.Mode.SPEEDL:
             vx, vy, vz = s.tcp_speed[:3].tolist()
-            # braking distance, plus the travel until the next check (at least one per MOTION_TICK_S)
-            k = math.sqrt(vx * vx + vy * vy + vz * vz) / (2 * self._limits.max_tcp_accel_mps2) + MOTION_TICK_S
+            # braking distance, plus the travel until the next check (at most MOTION_TICK_S and
+            # one controller period away)
+            k = (math.sqrt(vx * vx + vy * vy + vz * vz) / (2 * self._limits.max_tcp_accel_mps2) + MOTION_TICK_S
+                 + self.session.period_s)
             x, y, z = s.tcp[:3].tolist()
             ahead = (x + vx * k, y + vy * k, z + vz * k)
             msg = lim.workspace_violation(self._limits, ahead, "velocity motion TCP (with its braking distance)")

@@ -14,7 +14,7 @@ import pytest
 from hardware.interface import SafetyLimits
 from hardware.ur import link_process as lp
 from hardware.ur import rtde_types as rt
-from hardware.ur.link import HEARTBEAT_S, MOTION_TICK_S, NEWS, Decoder, LinkSpec, recipe
+from hardware.ur.link import CHECKED_SLOT, HEARTBEAT_S, META_SLOTS, MOTION_TICK_S, NEWS, Decoder, LinkSpec, recipe
 from hardware.ur.robot import UrRobot
 from tests.ur.conftest import driver_config, start_emulator
 
@@ -28,7 +28,8 @@ def _loop(raw_wrench: bool = False) -> tuple[Any, list[str], list[str]]:
     names = list(recipe(raw_wrench))
     types = [rt.OUTPUTS[n] if n in rt.OUTPUTS else ("DOUBLE" if "double" in n else "INT32") for n in names]
     spec = LinkSpec("127.0.0.1", 30004, 500.0, tuple(names), "127.0.0.1", 0, 3, 1.0, 20, 1.0, 0)
-    loop = lp._Loop(None, _Ticks(), None, None, spec, _Rtde(types), None, 0)  # type: ignore[arg-type]
+    meta = [0.0] * META_SLOTS
+    loop = lp._Loop(None, _Ticks(), meta, None, spec, _Rtde(types), None, 0)  # type: ignore[arg-type]
     loop.tick_s = HEARTBEAT_S
     loop.watch_force_n, loop.watch_torque_nm = 100.0, 10.0
     return loop, names, types
@@ -81,7 +82,7 @@ def test_at_rest_only_news_a_high_wrench_or_the_heartbeat_wake_the_driver():
     same = _package(names, types, output_int_register_24=5)
     assert not loop._wakes_driver(same, 10.018)
     assert loop._wakes_driver(same, 10.0161 + HEARTBEAT_S)
-    loop.tick_s = MOTION_TICK_S  # a motion runs: one package in four at 500 Hz, and every high wrench
+    loop.tick_s = MOTION_TICK_S  # a motion runs: one package in five at 500 Hz, and every high wrench
     t0 = 10.2
     woke = [loop._wakes_driver(same, t0 + 0.002 * i) for i in range(1, 41)]
     assert 8 <= sum(woke) <= 11, woke
@@ -89,6 +90,29 @@ def test_at_rest_only_news_a_high_wrench_or_the_heartbeat_wake_the_driver():
                                        actual_TCP_force=[95.0, 0, 45.0, 0, 0, 0]), t0 + 0.083)
     loop.tick_s = 0.0  # every package (an external F/T sensor)
     assert all(loop._wakes_driver(same, t0 + 0.1 + 0.002 * i) for i in range(5))
+
+
+def test_no_timed_wake_up_while_a_reader_keeps_the_checks_fresh():
+    """During a motion the checks must run at least every MOTION_TICK_S: a reader's state()
+    (refresh, which runs the hook) counts, so the link thread is not woken for it as well."""
+    loop, names, types = _loop()
+    loop.tick_s = MOTION_TICK_S
+    same = _package(names, types, output_int_register_24=5)
+    assert loop._wakes_driver(same, 20.0)  # news
+    woke = []
+    for i in range(1, 41):  # 80 ms at 500 Hz; a reader at 125 Hz checks every 4th package
+        now = 20.0 + 0.002 * i
+        if i % 4 == 0:
+            loop.meta[CHECKED_SLOT] = now  # the reader's state() took this package
+        woke.append(loop._wakes_driver(same, now))
+    assert sum(woke) == 0, woke
+    # the reader stops: timed wake-ups again, the first one MOTION_TICK_S after its last check
+    # (the 5th package at 500 Hz)
+    later = [loop._wakes_driver(same, 20.08 + 0.002 * i) for i in range(1, 6)]
+    assert later == [False, False, False, False, True], later
+    # news still wakes at once, however fresh the reader keeps the checks
+    loop.meta[CHECKED_SLOT] = 20.09
+    assert loop._wakes_driver(_package(names, types, output_int_register_24=6), 20.091)
 
 
 @pytest.mark.sim
