@@ -261,7 +261,13 @@ class Link:
             return
         got = read_package(self._meta, self._raw, self._decode)
         if got is not None:
+            self._counters(got[2])
             self._deliver(got[0], got[1])
+
+    def _counters(self, counters: tuple[float, ...]) -> None:
+        h = self.health
+        h.packets, h.missed_periods, h.max_gap_s, h.frames_sent = (
+            int(counters[0]), int(counters[1]), counters[2], int(counters[3]))
 
     def _deliver(self, seq: float, sample: Sample) -> None:
         with self._deliver_lock:
@@ -290,7 +296,6 @@ class Link:
         self.alive = False
 
     def _run(self) -> None:
-        h = self.health
         last_alive = 0.0
         decode = self._decode
         assert decode is not None
@@ -307,8 +312,7 @@ class Link:
                     got = read_package(self._meta, self._raw, decode)
                     if got is not None:
                         seq, sample, counters = got
-                        h.packets, h.missed_periods, h.max_gap_s, h.frames_sent = (
-                            int(counters[0]), int(counters[1]), counters[2], int(counters[3]))
+                        self._counters(counters)
                         self._deliver(seq, sample)
                         if sample.received_s - last_alive > 0.02:
                             self._post(("alive",))

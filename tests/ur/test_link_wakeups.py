@@ -134,6 +134,7 @@ def test_at_rest_the_driver_wakes_rarely_yet_reads_the_newest_state():
 
         link.hook = counting
         times = []
+        packets0 = link.health.packets
         t0 = time.monotonic()
         while time.monotonic() - t0 < 1.0:
             times.append(robot.state().time_s)
@@ -147,6 +148,9 @@ def test_at_rest_the_driver_wakes_rarely_yet_reads_the_newest_state():
         assert (steps > 0).mean() > 0.9, steps
         assert calls == sorted(calls)  # the hook sees packages in order, each once
         assert len(set(calls)) == len(calls)
+        # the link's health (the recording's plots/link series) stays current with a reader
+        # alone keeping the checks fresh: ~500 packages counted in the second
+        assert link.health.packets - packets0 > 0.8 * 500 * window, (link.health.packets - packets0, window)
     finally:
         robot.close()
         emu.stop()
