@@ -51,6 +51,8 @@ class _Worker:
         self.cpu_s = 0.0
         """CPU time the observer's hooks took on this worker's thread so far (s)."""
         self.failed: str | None = None
+        # an observer that batches (the recorder process) is told when a drain has ended
+        self._after_drain = getattr(observer, "flush_batch", None)
         self._thread = threading.Thread(target=self._serve, name=f"observer-{self.name}", daemon=True)
         self._thread.start()
 
@@ -89,6 +91,12 @@ class _Worker:
                     getattr(self.observer, hook)(*args)
                 except Exception as exc:  # an observer must not take the robot down
                     self.failed = f"{type(exc).__name__} in {hook}: {exc}"
+                    log.error("observer %s failed and was removed: %s", self.name, self.failed)
+            if self._after_drain is not None and self.failed is None:
+                try:
+                    self._after_drain()
+                except Exception as exc:
+                    self.failed = f"{type(exc).__name__} in flush_batch: {exc}"
                     log.error("observer %s failed and was removed: %s", self.name, self.failed)
             self.cpu_s += time.thread_time() - start
 

@@ -90,6 +90,20 @@ class RunCommand:
         parser.add_argument("--quiet", action="store_true", help="print only warnings and the summary")
 
     def run(self, args: argparse.Namespace) -> int:
+        # the recorder's process imports Rerun (0.5-1 s) while this one checks the mission and
+        # starts the backend; it is told what to open once the mission is known
+        early = None
+        if not args.no_rrd or args.connect or args.spawn:
+            from executive.observers.recorder_process import RecorderProcess
+
+            early = RecorderProcess.start()
+        try:
+            return self._run_recorded(args, early)
+        finally:
+            if early is not None:
+                early.close()  # idempotent: a no-op after the run closed it
+
+    def _run_recorded(self, args: argparse.Namespace, early: Any) -> int:
         interrupts = INTERRUPTS
         if args.rate_hz is not None and not 1 <= args.rate_hz <= MAX_RATE_HZ:
             raise ChargehandError(f"--rate-hz: expected 1 to {MAX_RATE_HZ:g} Hz, found {args.rate_hz:g}")
@@ -109,7 +123,7 @@ class RunCommand:
         interrupts.check("while the mission was checked")
         name = mission.spec.robot.backend
         rrd = None if args.no_rrd else Path(args.rrd) if args.rrd else default_rrd_path(mission.name)
-        recorder = self._recorder(rrd, args.connect, args.spawn)  # before anything can move
+        recorder = self._recorder(early, rrd, args.connect, args.spawn)  # before anything can move
         try:
             code = self._run_with(mission, backends.get(name)(), name, recorder, args, interrupts, faults)
         finally:
@@ -130,14 +144,19 @@ class RunCommand:
                   interrupts: Interrupts, faults: list[ResolvedFault]) -> int:
         """Start the backend, run the mission on it, close the backend; the exit code."""
         observers: list[Any] = [ConsoleObserver(quiet=args.quiet)]
-        if recorder is not None:
-            observers.append(recorder)
         try:
             backend = factory.create(mission.backend_settings, mission.spec.limits, args.seed)
         except Exception as exc:  # the backend's own error types are not ours to import
             print(f"chargehand: backend '{name}' failed to start: {type(exc).__name__}: {exc}", file=sys.stderr)
             return ExitCode.HARDWARE_FAULT
         try:
+            if recorder is not None:
+                try:  # the recorder process opened its sinks (it started while the backend did)
+                    recorder.wait_ready()
+                except RuntimeError as exc:
+                    raise ChargehandError(f"cannot open the recording ({recorder.rrd_path or args.connect}): "
+                                          f"{exc}") from None
+                observers.append(recorder)
             apply_faults(faults, FaultRun(backend, name, mission, args.seed))
             runner = Runner(mission, backend, seed=args.seed, observers=observers, backend_name=name,
                             info={"version": chargehand_version()},
@@ -160,9 +179,10 @@ class RunCommand:
         return result.exit_code
 
     @staticmethod
-    def _recorder(rrd: Path | None, connect: str | None, spawn: bool) -> Any:
-        """The Rerun recorder, or None; bad paths and URLs are invalid input (exit 2)."""
-        if rrd is None and not connect and not spawn:
+    def _recorder(early: Any, rrd: Path | None, connect: str | None, spawn: bool) -> Any:
+        """The Rerun recorder (``early``, told what to open), or None; bad paths and URLs are
+        invalid input (exit 2)."""
+        if early is None or (rrd is None and not connect and not spawn):
             return None
         if rrd is not None:
             if rrd.is_dir():
@@ -172,9 +192,5 @@ class RunCommand:
         if connect and not connect.startswith(("rerun://", "rerun+http://", "rerun+https://")):
             raise ChargehandError(f"--connect {connect}: expected a Rerun gRPC URL such as "
                                   "rerun+http://127.0.0.1:9876/proxy")
-        from executive.observers.rerun_recorder import RerunRecorder
-
-        try:
-            return RerunRecorder(rrd, connect_url=connect, spawn=spawn)
-        except (OSError, RuntimeError, ValueError) as exc:
-            raise ChargehandError(f"cannot open the recording ({rrd or connect}): {exc}") from exc
+        early.open(rrd, connect_url=connect, spawn=spawn)  # ready-checked once the backend has started
+        return early

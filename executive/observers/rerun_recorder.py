@@ -133,6 +133,14 @@ def _log_clear(rec: rr.RecordingStream, path: str, tick: int, time_s: float) -> 
     return False
 
 
+def _box(r: tm.Box3D) -> tuple[Any, Any]:
+    """A box record as ``Boxes3D`` (centre, half sizes: m) and the rotation of its frame."""
+    m = np.asarray(r.box2parent, dtype=np.float64)
+    return (rr.Boxes3D(half_sizes=[r.half_sizes_m], centers=[m[:3, 3]], colors=_rgb(r.color_rgb),
+                       fill_mode="solid" if r.solid else "majorwireframe"),
+            rr.Transform3D(mat3x3=m[:3, :3]) if not np.allclose(m[:3, :3], np.eye(3)) else rr.Transform3D())
+
+
 def _rgb(color: tuple[int, int, int] | None) -> Any:
     return None if color is None else [list(color)]
 
@@ -143,7 +151,8 @@ class RerunRecorder(Observer):
     until the data reached the sinks)."""
 
     def __init__(self, rrd_path: str | Path | None = None, connect_url: str | None = None,
-                 spawn: bool = False, recording_id: str | None = None) -> None:
+                 spawn: bool = False, recording_id: str | None = None, owner_pid: int | None = None) -> None:
+        """``owner_pid``: the process named as the file's writer in its lock (default this one)."""
         self.rrd_path = Path(rrd_path) if rrd_path is not None else None
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
         blueprint = default_blueprint()
@@ -153,7 +162,7 @@ class RerunRecorder(Observer):
         self._claim: RrdClaim | None = None
         if self.rrd_path is not None:
             self.rrd_path.parent.mkdir(parents=True, exist_ok=True)
-            self._claim = RrdClaim(self.rrd_path)  # before the sink truncates the file
+            self._claim = RrdClaim(self.rrd_path, owner_pid)  # before the sink truncates the file
             sinks.append(rr.FileSink(str(self.rrd_path)))
         if connect_url:
             sinks.append(rr.GrpcSink(connect_url))
@@ -351,10 +360,7 @@ class RerunRecorder(Observer):
             else:
                 log(r.path, rr.LineStrips3D([points], colors=_rgb(r.color_rgb)))
         elif isinstance(r, tm.Box3D):
-            m = np.asarray(r.box2parent, dtype=np.float64)
-            log(r.path, rr.Boxes3D(half_sizes=[r.half_sizes_m], centers=[m[:3, 3]],
-                                   colors=_rgb(r.color_rgb), fill_mode="solid" if r.solid else "majorwireframe"),
-                rr.Transform3D(mat3x3=m[:3, :3]) if not np.allclose(m[:3, :3], np.eye(3)) else rr.Transform3D())
+            log(r.path, *_box(r))
         elif isinstance(r, tm.Image):
             image = rr.Image(r.rgb)
             log(r.path, image.compress(jpeg_quality=r.jpeg_quality) if r.jpeg_quality else image)

@@ -27,8 +27,11 @@ class RrdClaim:
     """The exclusive right of this process to write ``path`` (a ``.rrd``); :meth:`release`
     when the file is closed. Raises ChargehandError when another live process holds it."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, owner_pid: int | None = None) -> None:
+        """``owner_pid``: the run's process named in the lock (default this one; the recorder
+        process claims the file for the run that started it)."""
         self.path = path
+        pid = owner_pid or os.getpid()
         self.lock = path.with_name(path.name + ".lock")
         self._held = False
         for _ in range(2):
@@ -44,7 +47,7 @@ class RrdClaim:
             except OSError as exc:
                 raise ChargehandError(f"--rrd {path}: cannot write beside it ({exc.strerror})") from None
             with os.fdopen(fd, "w") as f:
-                f.write(f"{os.getpid()}\n")
+                f.write(f"{pid}\n")
             self._held = True
             return
         raise ChargehandError(f"--rrd {path}: could not claim {self.lock}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import time
@@ -103,16 +104,39 @@ def _long_mission(tmp_path: Path) -> Path:
     return mission
 
 
-def test_inspect_reads_a_recording_whose_writer_was_killed(tmp_path: Path):
-    rrd = tmp_path / "killed.rrd"
+def _run_until_hold(tmp_path: Path, rrd: Path) -> subprocess.Popen[str]:
     proc = subprocess.Popen([str(BIN / "chargehand"), "run", str(_long_mission(tmp_path)), "--rrd", str(rrd)],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     assert proc.stdout is not None
     deadline = time.time() + 120
     while time.time() < deadline and "-> hold" not in proc.stdout.readline():
         pass
     time.sleep(1.0)
-    proc.kill()  # SIGKILL: rows on disk, no footer
+    return proc
+
+
+def test_a_run_killed_outright_still_leaves_a_complete_recording(tmp_path: Path):
+    """The recorder runs in its own process: SIGKILL to the run's process (nothing of it runs
+    any more) ends the pipe, and the recorder closes the file with its footer; the run itself
+    never ended, and the summary says so."""
+    rrd = tmp_path / "killed.rrd"
+    proc = _run_until_hold(tmp_path, rrd)
+    proc.kill()
+    proc.communicate(timeout=60)
+    deadline = time.time() + 60
+    while time.time() < deadline and (tmp_path / "killed.rrd.lock").exists():
+        time.sleep(0.1)  # the recorder releases the lock once the file is closed
+    assert rrd_verify(rrd).returncode == 0
+    summary = summarize(rrd)
+    assert not summary.complete and "did not finish" in summary.outcome
+    assert [p.state for p in summary.phases][:1] == ["approach"]
+
+
+def test_inspect_reads_a_recording_whose_writer_was_killed(tmp_path: Path):
+    rrd = tmp_path / "killed.rrd"
+    proc = _run_until_hold(tmp_path, rrd)
+    os.killpg(proc.pid, signal.SIGKILL)  # the run and its recorder process: rows on disk, no footer
     proc.communicate(timeout=60)
     assert rrd_verify(rrd).returncode != 0          # no footer
     summary = summarize(rrd)                        # but still readable
