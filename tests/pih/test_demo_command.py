@@ -94,4 +94,6 @@ def test_the_shipped_demonstration_regenerates(tmp_path):
     assert "steps: pause -> touch -> pause -> rotate_align -> pause -> insert -> hold" in proc.stdout
     new, shipped = load_demonstration(out), load_demonstration(ASSETS / "pih_round_demo.csv")
     assert np.array_equal(new.t_s, shipped.t_s) and np.array_equal(new.position_m, shipped.position_m)
-    assert np.array_equal(new.wrench, shipped.wrench)
+    # the wrench to the file's last printed digit: on another CPU (numpy's SIMD paths) a few of
+    # its 13 680 values round the other way (seen: 6 values by 1e-8 N on an AMD EPYC)
+    assert np.allclose(new.wrench, shipped.wrench, rtol=0, atol=2e-8)
