@@ -89,7 +89,7 @@ class CampaignCommand:
         results = None
         if args.output:
             config = {"mission": str(Path(args.mission).resolve()), "mission_sha256": args.mission_sha256,
-                      "set": list(args.overrides),
+                      **({"preset": args.preset} if args.preset else {}), "set": list(args.overrides),
                       "backend": args.backend or "", "randomize": sorted(args.randomize), "faults": labels}
             results = ResultsDir(args.output, config, [r.key for r in ranges], [r.key for r in ranges if r.integer],
                                  phase_names(mission.root))

@@ -152,3 +152,15 @@ def test_an_edited_mission_is_never_mixed_into_a_campaign(tmp_path: Path):
     mission.write_text(mission.read_text() + "\n# edited\n")
     again = chargehand("campaign", str(mission), "--seeds", "0:2", "-o", str(out))
     assert again.returncode == 2 and "another configuration" in again.stderr
+
+
+def test_the_preset_is_part_of_the_campaigns_configuration_and_report(tmp_path: Path):
+    """``--preset field`` changes what every trial runs: campaign.json and report.html say so,
+    and a rerun without it into the same folder is another campaign (refused)."""
+    out = tmp_path / "p"
+    assert chargehand("campaign", "missions/mock_demo.yaml", "--seeds", "0:1", "--preset", "field",
+                      "-o", str(out)).returncode == 0
+    assert json.loads((out / "campaign.json").read_text())["preset"] == "field"
+    assert ">preset<" in (out / "report.html").read_text()
+    again = chargehand("campaign", "missions/mock_demo.yaml", "--seeds", "0:2", "-o", str(out))
+    assert again.returncode == 2 and "another configuration" in again.stderr and "preset" in again.stderr
