@@ -158,31 +158,23 @@ class RecorderProcess(Observer):
             return
         self.flush_batch()
         self._closed = True
-        if not self._opened or not self._ready:  # nothing was recorded: let the child go
-            try:
-                self._conn.send(_CLOSE)
-            except (OSError, ValueError):
-                pass
-            self._proc.join(5.0)
-            if self._proc.is_alive():
-                self._proc.terminate()
-            self._conn.close()
-            self._done.set()
-            return
         try:
-            self._close_child()
+            self.error = self._stop_child(expect_reply=self._ready) or None
         finally:
             self._done.set()
 
-    def _close_child(self) -> None:
+    def _stop_child(self, expect_reply: bool) -> str | None:
+        """Tell the child to close (once it opened the recording, wait for its word on it,
+        bounded), then end it; why the recording is not complete, or None."""
         status = self._broken
         try:
             self._conn.send(_CLOSE)
-            if self._conn.poll(self._close_timeout_s):
-                _, text = self._conn.recv()
-                status = text or status
-            else:
-                status = f"the recorder process did not close the recording within {self._close_timeout_s:g} s"
+            if expect_reply:
+                if self._conn.poll(self._close_timeout_s):
+                    _, text = self._conn.recv()
+                    status = text or status
+                else:
+                    status = f"the recorder process did not close the recording within {self._close_timeout_s:g} s"
         except (EOFError, OSError, ValueError):
             status = status or f"the recorder process ended before closing (exit code {self._proc.exitcode})"
         self._proc.join(5.0)
@@ -190,7 +182,7 @@ class RecorderProcess(Observer):
             self._proc.terminate()
             self._proc.join(5.0)
         self._conn.close()
-        self.error = status or None
+        return status
 
 
 def serve(conn: Any, owner_pid: int | None = None) -> None:
