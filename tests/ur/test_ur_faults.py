@@ -39,6 +39,9 @@ def _run(emu: EmulatorProcess, fault: str, tmp: Path) -> tuple[int, str, Path]:
 
 def _ended_safe(emu: EmulatorProcess, rrd: Path, out: str) -> None:
     wait_until(lambda: not emu.status()["running"], 10, "the control script to end")  # nothing commands the arm
+    # a stall outlasts the run (detected within a few periods, the run then ends in well under
+    # its 2 s): the independent reading of the arm needs the stream back
+    wait_until(lambda: not emu.status()["rtde_stalled"], 5, "the RTDE stall to end")
     wait_until(lambda: arm_speed(emu) < 1e-3, 5, "the arm to stand still")
     verified = rrd_verify(rrd)
     assert verified.returncode == 0, verified.stdout + verified.stderr

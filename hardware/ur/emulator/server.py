@@ -132,7 +132,7 @@ class Emulator:
                 "scheduling": self.scheduling, "program": ctl.program_name, "running": ctl.program_running,
                 "robot_mode": ctl.robot_mode, "safety_mode": ctl.safety_mode, "ports": vars(self.ports),
                 "faults": list(self.faults.history),
-                "rtde_clients": len(self.rtde.sessions)}
+                "rtde_clients": len(self.rtde.sessions), "rtde_stalled": self.rtde.stalled}
 
     # ------------------------------------------------------------------ the loop
     def _loop(self) -> None:
