@@ -11,8 +11,9 @@ same layout.
 The child ignores SIGINT and SIGTERM (the run's process decides: Ctrl-C runs the mission's
 recovery path, which is recorded, then the recording is closed). When the run's process dies
 without closing it (killed), the child reads the end of the pipe and closes the recording
-properly all the same. :meth:`close` blocks until the child has flushed and written the
-file's footer (bounded: ``CLOSE_TIMEOUT_S``).
+properly all the same. ``on_run_end`` only tells the child to close (:meth:`finish`), so the
+run's process closes its backend while the child flushes; :meth:`close` (the command calls it
+last) blocks until the child has written the file's footer (bounded: ``CLOSE_TIMEOUT_S``).
 
 Importing Rerun takes 0.5-1 s here, so the command starts the child first (:meth:`RecorderProcess.start`,
 before it reads the mission) and tells it what to open when it knows (:meth:`open`).
@@ -68,8 +69,9 @@ class RecorderProcess(Observer):
         self._batch: list[tuple[str, tuple[Any, ...]]] = []
         self._ready = False
         self._opened = False
+        self._finished = False
         self._closed = False
-        self._done = threading.Event()
+        self._lock = threading.RLock()  # the bus worker and the command may both send at the end
         self._broken: str | None = None
         if rrd_path is not None or connect_url or spawn:
             self.open(rrd_path, connect_url, spawn, recording_id)
@@ -103,8 +105,7 @@ class RecorderProcess(Observer):
         except (EOFError, OSError):
             kind, text = "error", f"the recorder process ended at start (exit code {self._proc.exitcode})"
         if kind != "ready":
-            self._closed = True
-            self._done.set()
+            self._finished = self._closed = True
             self._proc.join(5.0)
             if kind == "input":
                 raise ChargehandError(text)
@@ -129,7 +130,7 @@ class RecorderProcess(Observer):
 
     def on_run_end(self, result: RunResult) -> None:
         self._add("on_run_end", (result,))
-        self.close()
+        self.finish()
 
     def _add(self, hook: str, args: tuple[Any, ...]) -> None:
         self._batch.append((hook, args))
@@ -138,37 +139,48 @@ class RecorderProcess(Observer):
 
     def flush_batch(self) -> None:
         """Send what was batched to the child (blocks only while the pipe is full)."""
-        if not self._batch or self._closed:
-            self._batch.clear()
-            return
-        batch, self._batch = self._batch, []
-        try:
-            self._conn.send(batch)
-        except (OSError, ValueError) as exc:  # the child is gone: say so once, keep the run going
-            if self._broken is None:
-                self._broken = f"the recorder process ended during the run ({type(exc).__name__}: {exc})"
-                log.error("recording: %s", self._broken)
+        with self._lock:
+            if not self._batch or self._finished:
+                self._batch.clear()
+                return
+            batch, self._batch = self._batch, []
+            try:
+                self._conn.send(batch)
+            except (OSError, ValueError) as exc:  # the child is gone: say so once, keep the run going
+                if self._broken is None:
+                    self._broken = f"the recorder process ended during the run ({type(exc).__name__}: {exc})"
+                    log.error("recording: %s", self._broken)
+
+    def finish(self) -> None:
+        """Send the rest and tell the child to close the recording; does not wait (the run's
+        process closes its backend meanwhile). :meth:`close` waits for the child's word.
+        Idempotent."""
+        with self._lock:
+            if self._finished:
+                return
+            self.flush_batch()
+            self._finished = True
+            try:
+                self._conn.send(_CLOSE)
+            except (OSError, ValueError):
+                self._broken = self._broken or "the recorder process ended before closing"
 
     def close(self) -> None:
-        """Send the rest, let the child flush and close the recording, wait for it (bounded).
-        Idempotent; blocks (a second caller, e.g. the command after the bus worker's
-        ``on_run_end``, waits for the first one to finish)."""
-        if self._closed:
-            self._done.wait(self._close_timeout_s + 10.0)
-            return
-        self.flush_batch()
-        self._closed = True
-        try:
-            self.error = self._stop_child(expect_reply=self._ready) or None
-        finally:
-            self._done.set()
+        """:meth:`finish`, then wait for the child to have flushed and closed the recording
+        (bounded: ``CLOSE_TIMEOUT_S``) and end it. Idempotent; blocks (a second caller waits for
+        the first one to finish)."""
+        self.finish()
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self.error = self._wait_child(expect_reply=self._ready) or None
 
-    def _stop_child(self, expect_reply: bool) -> str | None:
-        """Tell the child to close (once it opened the recording, wait for its word on it,
-        bounded), then end it; why the recording is not complete, or None."""
+    def _wait_child(self, expect_reply: bool) -> str | None:
+        """Once the child opened the recording, wait for its word on closing it (bounded), then
+        end it; why the recording is not complete, or None."""
         status = self._broken
         try:
-            self._conn.send(_CLOSE)
             if expect_reply:
                 if self._conn.poll(self._close_timeout_s):
                     _, text = self._conn.recv()
@@ -236,3 +248,8 @@ def serve(conn: Any, owner_pid: int | None = None) -> None:
         conn.send(("closed", recorder.error or failed or ""))
     except (OSError, ValueError):
         pass
+    # the recording is closed and its lock released: skip the interpreter's teardown (Rerun's
+    # and pyarrow's, ~90 ms here) that the run's process would otherwise wait for
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
