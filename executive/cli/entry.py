@@ -21,15 +21,19 @@ def main() -> int:
     signal arriving then would otherwise kill the process by signal instead of exiting with the
     code already decided.
     """
+    from executive.cli import early
     from executive.cli.interrupts import Interrupted, final_exit_code
 
     try:
+        early.start(sys.argv[1:])  # the recorder's process imports Rerun while the CLI loads
         from executive.cli.main import main as run_main  # after the handlers are installed
 
         code = final_exit_code(run_main())
     except Interrupted as exc:
         print(f"chargehand: {exc}", file=sys.stderr)
         code = 3
+    finally:
+        early.discard()  # not taken: the arguments were bad, or the command ended before
     INTERRUPTS.finish()
     return final_exit_code(code)
 

@@ -92,11 +92,14 @@ class RunCommand:
     def run(self, args: argparse.Namespace) -> int:
         # the recorder's process imports Rerun (0.5-1 s) while this one checks the mission and
         # starts the backend; it is told what to open once the mission is known
+        from executive.cli import early as early_child
+
         early = None
         if not args.no_rrd or args.connect or args.spawn:
             from executive.observers.recorder_process import RecorderProcess
 
-            early = RecorderProcess.start()
+            early = RecorderProcess.start(early_child.take())  # started by the console script
+        early_child.discard()  # one started for a run that does not record
         try:
             return self._run_recorded(args, early)
         finally:

@@ -8,23 +8,24 @@ process only pickles the observer calls its bus worker drains (batches of up to
 ordinary :class:`~executive.observers.rerun_recorder.RerunRecorder`: the same recording, the
 same layout.
 
-The child ignores SIGINT and SIGTERM (the run's process decides: Ctrl-C runs the mission's
-recovery path, which is recorded, then the recording is closed). When the run's process dies
-without closing it (killed), the child reads the end of the pipe and closes the recording
-properly all the same. ``on_run_end`` only tells the child to close (:meth:`finish`), so the
-run's process closes its backend while the child flushes; :meth:`close` (the command calls it
-last) blocks until the child has written the file's footer (bounded: ``CLOSE_TIMEOUT_S``).
+The child ignores SIGINT and SIGTERM from its start (:mod:`executive.spawning`): the run's
+process decides (Ctrl-C runs the mission's recovery path, which is recorded, then the recording
+is closed). When the run's process dies without closing it (killed), the child reads the end
+of the pipe and closes the recording properly all the same. ``on_run_end`` only tells the child
+to close (:meth:`finish`), so the run's process closes its backend while the child flushes;
+:meth:`close` (the command calls it last) blocks until the child has written the file's footer
+(bounded: ``CLOSE_TIMEOUT_S``).
 
-Importing Rerun takes 0.5-1 s here, so the command starts the child first (:meth:`RecorderProcess.start`,
-before it reads the mission) and tells it what to open when it knows (:meth:`open`).
+Importing Rerun and the observers takes ~0.8 s here, so the console script starts the child
+before it even imports the CLI (:mod:`executive.cli.early`; :meth:`RecorderProcess.start`
+adopts it) and the command tells it what to open when it knows (:meth:`open`): the child is
+ready by the time the backend has started.
 """
 
 from __future__ import annotations
 
 import logging
-import multiprocessing as mp
 import os
-import signal
 import sys
 import threading
 from pathlib import Path
@@ -32,6 +33,7 @@ from typing import Any
 
 from executive.errors import ChargehandError
 from executive.observers.base import Observer, RunInfo, RunResult, TransitionInfo
+from executive.spawning import settle_child_signals, start_child
 from executive.telemetry import Record
 
 log = logging.getLogger("chargehand.recording")
@@ -56,16 +58,14 @@ class RecorderProcess(Observer):
     event (run start and end, a transition, a log line) arrives."""
 
     def __init__(self, rrd_path: str | Path | None = None, connect_url: str | None = None,
-                 spawn: bool = False, recording_id: str | None = None) -> None:
+                 spawn: bool = False, recording_id: str | None = None, child: tuple[Any, Any] | None = None) -> None:
+        """``child``: a process already started on :func:`serve` and the parent's end of its
+        pipe (the console script starts one before importing the CLI), else one is started."""
         self.rrd_path: Path | None = None
         self.error: str | None = None
         """Why the recording is not complete (set by :meth:`close`), or None."""
         self._close_timeout_s = CLOSE_TIMEOUT_S
-        ctx = mp.get_context("spawn")  # no fork: the Rerun bindings' threads do not survive one
-        self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=serve, name="chargehand-recorder", daemon=True, args=(child, os.getpid()))
-        self._proc.start()
-        child.close()
+        self._proc, self._conn = child or start_child(serve, "chargehand-recorder")
         self._batch: list[tuple[str, tuple[Any, ...]]] = []
         self._ready = False
         self._opened = False
@@ -77,10 +77,10 @@ class RecorderProcess(Observer):
             self.open(rrd_path, connect_url, spawn, recording_id)
 
     @classmethod
-    def start(cls) -> RecorderProcess:
-        """A child that imports Rerun now and opens a recording when :meth:`open` says which.
-        Non-blocking."""
-        return cls()
+    def start(cls, child: tuple[Any, Any] | None = None) -> RecorderProcess:
+        """A child that imports Rerun now (or ``child``, started earlier) and opens a recording
+        when :meth:`open` says which. Non-blocking."""
+        return cls(child=child)
 
     def open(self, rrd_path: str | Path | None = None, connect_url: str | None = None, spawn: bool = False,
              recording_id: str | None = None) -> None:
@@ -189,9 +189,11 @@ class RecorderProcess(Observer):
                     status = f"the recorder process did not close the recording within {self._close_timeout_s:g} s"
         except (EOFError, OSError, ValueError):
             status = status or f"the recorder process ended before closing (exit code {self._proc.exitcode})"
+        if not self._opened:  # told nothing to open: it has created nothing, it may still be importing
+            self._proc.kill()
         self._proc.join(5.0)
         if self._proc.is_alive():
-            self._proc.terminate()
+            self._proc.kill()
             self._proc.join(5.0)
         self._conn.close()
         return status
@@ -201,8 +203,7 @@ def serve(conn: Any, owner_pid: int | None = None) -> None:
     """The child process: import Rerun, wait for ``open`` (or ``close``), open the recording,
     replay every batch of observer calls into it, close it on ``close`` or when the pipe ends.
     Blocks for the run."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)
+    settle_child_signals()
     logging.basicConfig(level=logging.WARNING, format="chargehand: %(message)s", stream=sys.stderr)
     from executive.observers.rerun_recorder import RerunRecorder
 

@@ -85,3 +85,41 @@ def test_a_recording_that_cannot_even_start_is_refused_before_anything_moves(tmp
     else:  # or the SDK dropped the write and the run went on: then the end says so
         assert proc.returncode == 1 and "the recording is not complete" in out, out
     assert not (tmp_path / "none.rrd.lock").exists()
+
+
+def _ours(marker: str) -> list[int]:
+    """Processes (besides this one) whose environment carries ``marker``."""
+    found = []
+    for env in Path("/proc").glob("[0-9]*/environ"):
+        try:
+            if marker.encode() in env.read_bytes():
+                found.append(int(env.parent.name))
+        except OSError:
+            continue
+    return found
+
+
+def test_a_run_that_ends_before_recording_leaves_no_recorder_process(tmp_path: Path):
+    """The console script starts the recorder's process before it parses the arguments; every
+    way of ending before the recording opens ends that process too, at once, and creates no file."""
+    import os
+    import uuid
+
+    marker = f"CHARGEHAND_TEST_MARK={uuid.uuid4().hex}"
+    env = {**os.environ, marker.split("=")[0]: marker.split("=")[1]}
+    rrd = tmp_path / "never.rrd"
+    cases = [(["missions/mock_demo.yaml", "--rrd", str(rrd), "--bogus"], 2, "unrecognized arguments"),
+             (["missions/missing.yaml", "--rrd", str(rrd)], 2, "cannot read file"),
+             (["missions/mock_demo.yaml", "--rrd", str(rrd), "--rate-hz", "0"], 2, "--rate-hz"),
+             (["missions/mock_demo.yaml", "--rrd", str(rrd), "--set", "robot.bogus=1"], 2, "robot.bogus")]
+    for args, code, says in cases:
+        start = time.monotonic()
+        proc = subprocess.run([CHARGEHAND, "run", *args], cwd=REPO, env=env, capture_output=True, text=True,
+                              timeout=120)
+        took = time.monotonic() - start
+        assert proc.returncode == code, (args, proc.stdout + proc.stderr)
+        assert says in proc.stderr, (args, proc.stderr)
+        assert "Traceback" not in proc.stderr
+        assert _ours(marker) == [], f"{args}: a process of the command is still there"
+        assert took < 60, f"{args}: took {took:.1f} s"  # not a timing test: a join that hung would take the 5 s x2
+    assert not rrd.exists() and not (tmp_path / "never.rrd.lock").exists()

@@ -45,6 +45,43 @@ def test_a_signal_at_a_random_moment_ends_with_exit_3_and_a_whole_recording(tmp_
             assert verified.returncode == 0, f"after {delay:.2f} s: {verified.stdout}{verified.stderr}"
 
 
+def _group(pgid: int) -> list[str]:
+    """Live (not zombie) processes of a process group."""
+    ps = subprocess.run(["ps", "-o", "pid=,stat=,args=", "-g", str(pgid)], capture_output=True, text=True)
+    return [line for line in ps.stdout.splitlines() if line.split()[1][0] != "Z"]
+
+
+def test_a_terminal_ctrl_c_while_the_recorder_process_starts(tmp_path: Path):
+    """A terminal's Ctrl-C signals the whole process group: also the recorder's process, which
+    the console script starts first and which spends its first second starting an interpreter
+    and importing Rerun. Whatever the moment, the command exits 3 with no traceback (from
+    either process) and leaves no process behind."""
+    import os
+
+    # from the moment the command has a child process (its own handlers are installed by then:
+    # the interpreter's first ~30 ms, before any of its code runs, are not ours to protect),
+    # dense over the child's interpreter start, then sparse
+    for delay in (0.0, 0.02, 0.04, 0.06, 0.09, 0.12, 0.16, 0.2, 0.3, 0.6):
+        rrd = tmp_path / f"group-{delay:.3f}.rrd"
+        proc = subprocess.Popen([str(BIN / "chargehand"), "run", "missions/mock_demo.yaml", "--rrd", str(rrd),
+                                 "--quiet"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        deadline = time.monotonic() + 30
+        while len(_group(proc.pid)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.002)
+        time.sleep(delay)
+        os.killpg(proc.pid, signal.SIGINT)
+        out, _ = proc.communicate(timeout=120)
+        assert "Traceback" not in out and "KeyboardInterrupt" not in out, f"after {delay:.2f} s:\n{out}"
+        assert proc.returncode in (0, 3), f"after {delay:.2f} s: exit {proc.returncode}\n{out}"
+        deadline = time.monotonic() + 10
+        while _group(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group(proc.pid), f"after {delay:.2f} s, still there: {_group(proc.pid)}"
+        if rrd.exists():
+            assert rrd_verify(rrd).returncode == 0, f"after {delay:.2f} s"
+
+
 def test_two_signals_stop_hard_and_still_close_the_recording(tmp_path: Path):
     rrd = tmp_path / "hard.rrd"
     # on the wall clock, so that the recovery path is still moving when the second signal comes
