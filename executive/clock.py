@@ -29,6 +29,9 @@ class SimClock:
         """Nothing to wait for; returns the lateness (always 0 s)."""
         return 0.0
 
+    def restart(self) -> None:
+        """Nothing to do: simulated time starts at the first tick anyway."""
+
 
 class WallClock:
     """Wall time since start, ticks paced at ``period_s``. ``wait_next_tick`` blocks."""
@@ -46,6 +49,14 @@ class WallClock:
 
     def advance(self) -> None:
         self.ticks += 1
+
+    def restart(self) -> None:
+        """Start the run's time now, before the first tick (the runner calls it once its
+        preparations, e.g. loading models, are done, so that they are not the first tick's
+        lateness nor run time). No effect once a tick has run."""
+        if self.ticks == 0:
+            self._t0 = time.monotonic()
+            self._skipped_s = 0.0
 
     def wait_next_tick(self) -> float:
         """Sleep until the next tick is due; returns how late it is (s, >= 0). After a stall

@@ -124,6 +124,7 @@ class Runner:
         self.bus.run_start(_run_info(self))
         for record in self.backend.static_telemetry():
             self.bus.record(record, 0, 0.0)
+        self.clock.restart()  # run time 0 and the first deadline: now, not before the preparations
         self.chart.start()
         self._check_terminated()
 

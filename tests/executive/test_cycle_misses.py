@@ -58,3 +58,27 @@ def test_a_real_time_priority_is_taken_or_reported_refused_and_always_undone():
     assert os.sched_getscheduler(0) == policy
     with pytest.raises(RunError, match="expected 0 .* to 99, found 100"):
         checked_priority(100)
+
+
+def test_a_paced_runs_preparations_are_neither_run_time_nor_the_first_ticks_lateness(make_runner):
+    """Loading models, starting a render process (the backend's ``begin_run``) take seconds
+    before the first tick; the run's time and its first deadline start after them."""
+    import time
+
+    from tests.executive.stubs import StubBackend
+
+    class SlowStart(StubBackend):
+        def begin_run(self, paced: bool) -> None:
+            time.sleep(0.3)  # the preparations
+
+    r = make_runner("""
+        a: {skill: count, params: {n: 3}, on: {succeeded: succeeded}}
+    """, backend=SlowStart(), paced=True)
+    r.start()
+    assert r.clock.now_s() < 0.3
+    while r.step(late_s=r.clock.wait_next_tick()):
+        pass
+    assert r.result is not None and r.result.outcome == "succeeded"
+    # without the restart the first tick would be 300 ms late (a loaded machine may still
+    # wake a tick a few ms late: that is not what is tested)
+    assert r.meter.summary()["deadline_worst_overrun_us"] < 200_000, r.meter.summary()
