@@ -117,8 +117,7 @@ class Runner:
         self.wall_t0 = time.time()
         getattr(self.backend, "begin_run", lambda paced: None)(self.paced)  # executive.backend.RunPreparation
         preload_skills(self.mission.root)
-        # what loading allocated stays out of the collector's reach while the loop runs: the
-        # longest collection pause drops about 3x (tests/benchmarks/bench_gc.py); undone at the end
+        # loading's objects out of the collector's reach: pauses ~3x shorter (bench_gc.py); undone at the end
         gc.collect()
         gc.freeze()
         self.bus.run_start(_run_info(self))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -306,7 +307,7 @@ class MotionEngine:
         u_rate = speed_mps / path.length if path.length > 0 else 0.0
         peak_twist = path.twist(u_rate) if path.length > 0 else np.zeros(6)
         lead_s = 1.0 / ((n - 1) * u_rate) if u_rate > 0 else 0.0  # time at the peak speed between samples
-        qd = np.zeros(6)
+        qd: Any = np.zeros(6)  # joint rates (rad/s) at the peak speed, last sample
         for u in np.linspace(0.0, 1.0, n)[1:]:
             pose = path.pose(float(u))
             q_next = self.kin.ik(pose, q + qd * lead_s).q_rad
