@@ -108,6 +108,11 @@ def dh_urdf(robot_model: str) -> Path:
     return write_cached(f"{robot_model}-dh", ".urdf", text.encode())
 
 
+_NEAR_RAD = 0.2
+"""How far (rad, any joint) :meth:`Ur5Kinematics.ik_near`'s Newton steps may end from their
+guess; beyond, the damped solver decides (the branches of a UR's IK are much farther apart)."""
+
+
 @dataclass(frozen=True)
 class IkResult:
     """Outcome of :meth:`Ur5Kinematics.ik`.
@@ -163,6 +168,7 @@ class Ur5Kinematics:
         pin.framesForwardKinematics(self.model, self.data, q0)
         # world (URDF root) -> base: constant
         self.world2base = invert(self.data.oMf[self._base_id].homogeneous)
+        self._base2world = invert(self.world2base)
         self.q_min_rad = (
             self.model.lowerPositionLimit.copy() if q_min_rad is None else np.asarray(q_min_rad)
         )
@@ -249,6 +255,32 @@ class Ur5Kinematics:
                 f"best found leaves {pos_err:.2e} m / {rot_err:.2e} rad"
             )
         return IkResult(q_rad=q, pos_err_m=pos_err, rot_err_rad=rot_err, iterations=it)
+
+    def ik_near(self, tcp2base: FloatArray, q_guess_rad: FloatArray, tol_m: float = 1e-7,
+                max_iterations: int = 8) -> FloatArray:
+        """Joints (6,) for a TCP pose (4, 4) in ``base`` close to ``q_guess_rad`` (within a few
+        mm / degrees, e.g. the next sample of a path from a first-order prediction): undamped
+        Newton steps to ``tol_m`` (and ``tol_m`` rad), ~15 us each. Falls back to :meth:`ik`
+        (damped, clamped, the seed's branch) when they do not converge, leave the joint limits
+        or end farther than ``_NEAR_RAD`` from the guess; raises :class:`UnreachableError` as it
+        does. For checks along a path, not for commanding the arm. Blocks ~20-60 us."""
+        target_world = pin.SE3(self._base2world @ np.asarray(tcp2base, float))
+        q = np.asarray(q_guess_rad, float)
+        model, data, fid, tol2 = self.model, self.data, self._tcp_id, tol_m * tol_m
+        for _ in range(max_iterations):
+            pin.framesForwardKinematics(model, data, q)
+            err = pin.log6(data.oMf[fid].actInv(target_world)).vector
+            if err[:3] @ err[:3] < tol2 and err[3:] @ err[3:] < tol2:
+                # within the limits and near the guess: the guess's solution, not another branch
+                if (np.all(q >= self.q_min_rad) and np.all(q <= self.q_max_rad)
+                        and np.max(np.abs(q - q_guess_rad)) < _NEAR_RAD):
+                    return q
+                break
+            try:
+                q = q + np.linalg.solve(pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL), err)
+            except np.linalg.LinAlgError:
+                break
+        return self.ik(tcp2base, q_guess_rad).q_rad
 
     def manipulability(self, q_rad: FloatArray) -> float:
         """Yoshikawa manipulability ``sqrt(det(J J^T))`` of the TCP Jacobian (0 at a

@@ -301,7 +301,8 @@ class MotionEngine:
         """IK every ``_SAMPLE_STEP_M`` along the path: no joint jump (a branch change or a
         singularity), joint rates within the limits at the peak speed. Each solve is seeded
         with the previous sample's joints moved on by its rates over one sample (a first-order
-        prediction: 2 iterations instead of 3, the same solution). Blocks ~0.1-0.2 ms a sample."""
+        prediction), then refined by undamped Newton steps (:meth:`Ur5Kinematics.ik_near`: one
+        or two, to 1e-7 m / rad). Blocks ~50-100 us a sample."""
         n = int(min(_MAX_SAMPLES, max(2, np.ceil(path.length / _SAMPLE_STEP_M) + 1)))
         q = self.q_cmd
         u_rate = speed_mps / path.length if path.length > 0 else 0.0
@@ -310,7 +311,7 @@ class MotionEngine:
         qd: Any = np.zeros(6)  # joint rates (rad/s) at the peak speed, last sample
         for u in np.linspace(0.0, 1.0, n)[1:]:
             pose = path.pose(float(u))
-            q_next = self.kin.ik(pose, q + qd * lead_s).q_rad
+            q_next = self.kin.ik_near(pose, q + qd * lead_s)
             jump = float(np.max(np.abs(q_next - q)))
             if jump > _MAX_JOINT_JUMP_RAD:
                 raise LimitViolation(

@@ -55,6 +55,27 @@ def test_ik_unreachable_raises_clear_error(kin: Ur5Kinematics) -> None:
     assert issubclass(UnreachableError, HardwareError)
 
 
+def test_ik_near_finds_the_seeded_solution_and_falls_back_on_a_far_guess(kin: Ur5Kinematics) -> None:
+    """The path check's solver: from a guess a few mm / degrees away the same joints as
+    ``ik`` (same branch), from a far guess still the seeded branch's (the damped fallback),
+    and an unreachable pose is ``ik``'s clear error."""
+    rng = np.random.default_rng(11)
+    for spread in (0.01, 0.05, 0.4):  # near (Newton) ... far (the fallback)
+        for _ in range(20):
+            q_true = HOME + rng.uniform(-0.6, 0.6, 6)
+            target = kin.tcp2base(q_true)
+            guess = q_true + rng.uniform(-spread, spread, 6)
+            q = kin.ik_near(target, guess)
+            err_pos, err_rot = pose_error(kin.tcp2base(q), target)
+            assert err_pos < 1e-6 and err_rot < 1e-6, (spread, err_pos, err_rot)
+            np.testing.assert_allclose(q, kin.ik(target, guess).q_rad, atol=1e-4)  # the same branch (1e-7 vs 1e-9)
+            assert np.all(q >= kin.q_min_rad) and np.all(q <= kin.q_max_rad)
+    target = kin.tcp2base(HOME)
+    target[:3, 3] = [2.0, 0.0, 0.5]
+    with pytest.raises(UnreachableError, match=r"\[2.0, 0.0, 0.5\]"):
+        kin.ik_near(target, HOME)
+
+
 def test_jacobian_matches_finite_differences(kin: Ur5Kinematics) -> None:
     q = HOME + 0.1
     jac = kin.jacobian_tcp(q)
