@@ -14,6 +14,9 @@ machines are noisy, so runs with and without the recording are interleaved and m
    included), by the part that took most of each missed cycle and by state, read from the
    summary the command prints. Targets at 500 Hz with the recording: p50 <= 300 us,
    p99 <= 1 ms, at most 0.1% of deadlines missed.
+3. **The PC side of a real cell**: the same mission at 500 Hz over the ``ur`` backend against
+   the UR emulator (the simulated robot in its own process), with the recording and the loop
+   under ``SCHED_FIFO`` (full mode only).
 
 Run: ``python tests/benchmarks/bench_recording.py [--quick]`` (or ``make bench``). ``--quick``
 (the test suite's mode): the mock mission, one pair of runs for (1) and a 2 s budget for each
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import statistics
 import subprocess
 import sys
@@ -115,6 +119,42 @@ def cycles(budget_s: float, tmp: Path, quick: bool = False) -> list[tuple[str, s
     return rows
 
 
+UR_HOST = "127.0.0.77"  # a loopback address of its own: the emulator's default ports, no clash
+
+
+def ur_cycles(tmp: Path) -> list[tuple[str, str, str]]:
+    """The same mission at 500 Hz over the ``ur`` backend against the UR emulator (its PyBullet
+    cell in its own process at SCHED_FIFO 20, as a robot's controller is another computer),
+    with the recording, the loop under ``SCHED_FIFO 20``: what the PC side of a real cell costs,
+    on a machine that also simulates the robot."""
+    emu = subprocess.Popen([str(BIN), "ur-emulator", "--settings", MISSION, "--seed", "3", "--host", UR_HOST],
+                           cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        assert emu.stdout is not None
+        for line in emu.stdout:  # ready once it listens
+            if "listening on" in line:
+                break
+        else:
+            raise RuntimeError("the UR emulator did not start")
+        proc = subprocess.run([str(BIN), "run", MISSION, "--backend", "ur", "--host", UR_HOST, "--seed", "3",
+                               "--rate-hz", "500", "--rt-priority", str(RT_PRIORITY), "--quiet",
+                               "--rrd", str(tmp / "ur.rrd")], cwd=REPO, capture_output=True, text=True, timeout=600)
+    finally:
+        emu.send_signal(signal.SIGINT)
+        emu.communicate(timeout=60)
+    if proc.returncode != 0 or "control cycle" not in proc.stdout:
+        raise RuntimeError(f"exit {proc.returncode}:\n{proc.stdout[-2000:]}{proc.stderr[-2000:]}")
+    p50, p99, worst, n, misses = _cycle(proc.stdout)
+    label = f"500 Hz ur backend vs the emulator, with recording, SCHED_FIFO {RT_PRIORITY}"
+    print(f"{label}: p50 {p50} us, p99 {p99} us, max {worst} us, {misses} of {n} deadlines missed")
+    for line in proc.stdout.splitlines():
+        if "deadline misses by" in line:
+            print("   " + line.strip())
+    return [(f"cycle p50, {label}", f"{p50} us", "<= 300 us"), (f"cycle p99, {label}", f"{p99} us", "<= 1000 us"),
+            (f"deadline misses, {label}", f"{misses} of {n} ({100 * misses / max(n, 1):.2f}%)", "<= 0.1%"),
+            (f"longest cycle, {label}", f"{worst} us", "")]
+
+
 def main(quick: bool = False) -> list[tuple[str, str, str]]:
     global MISSION
     if quick:
@@ -122,6 +162,8 @@ def main(quick: bool = False) -> list[tuple[str, str, str]]:
     with tempfile.TemporaryDirectory() as tmp:
         rows = overhead(1 if quick else 5, Path(tmp))
         rows += cycles(2.0 if quick else 60.0, Path(tmp), quick)
+        if not quick:  # the emulator's 500 Hz cell needs a core of its own for ~30 s
+            rows += ur_cycles(Path(tmp))
     for name, value, target in rows:
         print(f"  {name:64s} {value:24s} {target}")
     return rows
