@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hardware.errors import HardwareFault
+from hardware.processes import signals_blocked
 from hardware.sim.config import CellConfig
 from hardware.sim.randomize import Scenario
 
@@ -91,8 +92,9 @@ class RenderProcess:
         # (the recorder's) or PyBullet client is copied or re-imported
         ours, theirs = socket.socketpair()
         fds = (theirs.fileno(), self._file.fileno())
-        self._proc = subprocess.Popen([sys.executable, "-c", _CHILD, *map(str, fds)], pass_fds=fds,
-                                      stdin=subprocess.DEVNULL, close_fds=True)
+        with signals_blocked(multiprocessing=False):  # a terminal's Ctrl-C must not kill it while it starts
+            self._proc = subprocess.Popen([sys.executable, "-c", _CHILD, *map(str, fds)], pass_fds=fds,
+                                          stdin=subprocess.DEVNULL, close_fds=True)
         theirs.close()
         self._conn = Connection(ours.detach())
         self._conn.send_bytes(pickle.dumps((config, scenario, seed, self.shape)))
@@ -250,9 +252,9 @@ def child_main(argv: list[str]) -> None:
     """The render process's entry point: ``argv`` = the socket's and the image buffer's fds.
     Ctrl-C reaches the whole process group: the parent decides (it stops the robot, then closes
     this process), so SIGINT is ignored here."""
-    import signal
+    from hardware.processes import settle_helper_signals
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    settle_helper_signals()
     _serve(Connection(int(argv[0])), int(argv[1]))
 
 

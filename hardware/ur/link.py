@@ -29,6 +29,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from hardware.errors import HardwareFault
+from hardware.processes import signals_blocked
 from hardware.ur import rtde_types as rt
 
 #: the fields whose change wakes the driver (status, safety, the script's registers); last in
@@ -220,7 +221,8 @@ class Link:
 
     def start(self) -> None:
         """Start the link process and wait until its RTDE stream runs (bounded)."""
-        self._proc.start()
+        with signals_blocked():  # a terminal's Ctrl-C must not kill it while it starts
+            self._proc.start()
         if not self._conn.poll(self.spec.timeout_s + 60.0):  # a spawned interpreter starts in ~1 s, slower when loaded
             self._proc.terminate()
             raise HardwareFault("the link process did not start")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import gc
 import os
-import signal
 import sys
 
 
@@ -48,5 +47,6 @@ def child_process_signals() -> None:
     only the parent decides what happens (it stops the robot, then tells its helpers to end),
     so SIGINT is ignored; SIGTERM ends the process (``Process.terminate``). A spawned child
     re-imports the parent's main script, whose handlers must not stay installed here."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    from hardware.processes import settle_helper_signals
+
+    settle_helper_signals()  # also unblocks them: they were blocked for the start (hardware.processes)

@@ -82,6 +82,31 @@ def test_a_terminal_ctrl_c_while_the_recorder_process_starts(tmp_path: Path):
             assert rrd_verify(rrd).returncode == 0, f"after {delay:.2f} s"
 
 
+def test_a_terminal_ctrl_c_while_the_render_process_starts(tmp_path: Path):
+    """The same for the simulated cell's render process, started by a paced run once its
+    backend is up (it spends ~0.5 s importing numpy and PyBullet): exit 3 through the recovery
+    path or before anything moved, no traceback from either process, nothing left."""
+    import os
+
+    for delay in (0.0, 0.03, 0.08, 0.15):
+        proc = subprocess.Popen([str(BIN / "chargehand"), "run", "missions/ev_charging.yaml", "--realtime",
+                                 "--no-rrd", "--quiet"], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                text=True, start_new_session=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        deadline = time.monotonic() + 60
+        while len(_group(proc.pid)) < 2 and time.monotonic() < deadline:  # the render process is there
+            time.sleep(0.002)
+        time.sleep(delay)
+        os.killpg(proc.pid, signal.SIGINT)
+        out, _ = proc.communicate(timeout=120)
+        assert "Traceback" not in out and "KeyboardInterrupt" not in out, f"after {delay:.2f} s:\n{out}"
+        assert proc.returncode == 3, f"after {delay:.2f} s: exit {proc.returncode}\n{out}"
+        deadline = time.monotonic() + 10
+        while _group(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _group(proc.pid), f"after {delay:.2f} s, still there: {_group(proc.pid)}"
+
+
 def test_two_signals_stop_hard_and_still_close_the_recording(tmp_path: Path):
     rrd = tmp_path / "hard.rrd"
     # on the wall clock, so that the recovery path is still moving when the second signal comes

@@ -22,6 +22,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import TYPE_CHECKING, Any
 
 from hardware.errors import HardwareFault
+from hardware.processes import signals_blocked
 
 if TYPE_CHECKING:
     from hardware.ur.emulator.controller import ControllerSettings, EmulatedController
@@ -44,7 +45,8 @@ class CameraProcess:
         self._proc = ctx.Process(target=_main, name="ur-emulator-camera", daemon=True,
                                  args=(cfg, settings.seed, host, port, fps, self._shared, self._port,
                                        self._ready, os.getpid()))
-        self._proc.start()
+        with signals_blocked():  # a terminal's Ctrl-C must not kill it while it starts
+            self._proc.start()
         if not self._ready.wait(60.0):
             self._proc.terminate()
             raise HardwareFault("the emulator's camera process did not start within 60 s")
