@@ -25,7 +25,10 @@ def main() -> int:
     from executive.cli.interrupts import Interrupted, final_exit_code
 
     try:
-        early.start(sys.argv[1:])  # the recorder's process imports Rerun while the CLI loads
+        try:
+            early.start(sys.argv[1:])  # the recorder's process imports Rerun while the CLI loads
+        except OSError:  # no process to be had now (a limit): the run starts its own, or says why
+            pass
         from executive.cli.main import main as run_main  # after the handlers are installed
 
         code = final_exit_code(run_main())

@@ -88,7 +88,10 @@ class RecorderProcess(Observer):
         :class:`RerunRecorder` arguments). Non-blocking: :meth:`wait_ready` says whether it could."""
         self.rrd_path = Path(rrd_path) if rrd_path is not None else None
         self._opened = True
-        self._conn.send(("open", str(self.rrd_path) if self.rrd_path else None, connect_url, spawn, recording_id))
+        try:
+            self._conn.send(("open", str(self.rrd_path) if self.rrd_path else None, connect_url, spawn, recording_id))
+        except (OSError, ValueError):  # the child is gone (killed): wait_ready says so, exit 2, nothing moved
+            pass
 
     def wait_ready(self, timeout_s: float = START_TIMEOUT_S) -> None:
         """Block until the child has opened the recording. Raises ChargehandError (invalid
