@@ -123,3 +123,27 @@ def test_a_run_that_ends_before_recording_leaves_no_recorder_process(tmp_path: P
         assert _ours(marker) == [], f"{args}: a process of the command is still there"
         assert took < 60, f"{args}: took {took:.1f} s"  # not a timing test: a join that hung would take the 5 s x2
     assert not rrd.exists() and not (tmp_path / "never.rrd.lock").exists()
+
+
+def test_a_recorder_process_killed_before_the_run_opens_it_is_refused_before_anything_moves(tmp_path: Path):
+    """The recorder's process dies (killed) while the command is still loading: the run says it
+    cannot open the recording and exits 2 before anything moves (it once exited 0 silently:
+    the pipe's BrokenPipeError was taken for a closed stdout)."""
+    import os
+
+    rrd = tmp_path / "orphan.rrd"
+    proc = subprocess.Popen([CHARGEHAND, "run", "missions/mock_demo.yaml", "--rrd", str(rrd)], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 30
+    kids: list[str] = []
+    while not kids and time.monotonic() < deadline:
+        kids = subprocess.run(["pgrep", "-P", str(proc.pid), "-f", "multiprocessing-fork"], capture_output=True,
+                              text=True).stdout.split()
+        time.sleep(0.005)
+    assert kids, "the console script started no recorder process"
+    for pid in kids:
+        os.kill(int(pid), signal.SIGKILL)
+    out, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 2, out
+    assert "cannot open the recording" in out and "recorder process ended at start" in out, out
+    assert "-> approach" not in out and "Traceback" not in out  # nothing moved
