@@ -28,10 +28,11 @@ import time
 from typing import Any
 
 from hardware.errors import HardwareFault
+from hardware.processes import settle_helper_signals
 from hardware.ur import frames as fr
 from hardware.ur import rtde_types as rt
 from hardware.ur.link import CHECKED_SLOT, DRIVER_SILENCE_S, NEWS, RAW_WRENCH, LinkSpec, write_package
-from hardware.ur.realtime import child_process_signals, make_current_thread_realtime, quiet_garbage_collector
+from hardware.ur.realtime import make_current_thread_realtime, quiet_garbage_collector
 from hardware.ur.rtde_client import RtdeClient, RtdeProtocolError, RtdeTimeout
 
 _TIMESTAMP = struct.Struct(">d")
@@ -50,7 +51,7 @@ def _field_slices(names: list[str], types: list[str]) -> dict[str, slice]:
 
 def run_link(conn: Any, ticks: Any, meta: Any, raw: Any, spec: LinkSpec) -> None:
     """The link process's main function. Returns when told to stop or on a fault."""
-    child_process_signals()
+    settle_helper_signals()
     scheduling = make_current_thread_realtime(spec.rt_priority)
     parent = os.getppid()
     rtde = RtdeClient(spec.ip, spec.rtde_port, spec.timeout_s)

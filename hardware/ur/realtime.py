@@ -40,13 +40,3 @@ def quiet_garbage_collector() -> None:
     gc.collect()
     gc.freeze()
     gc.set_threshold(50_000, 50, 100)
-
-
-def child_process_signals() -> None:
-    """Signals in a helper process (link, camera): Ctrl-C reaches the whole process group, but
-    only the parent decides what happens (it stops the robot, then tells its helpers to end),
-    so SIGINT is ignored; SIGTERM ends the process (``Process.terminate``). A spawned child
-    re-imports the parent's main script, whose handlers must not stay installed here."""
-    from hardware.processes import settle_helper_signals
-
-    settle_helper_signals()  # also unblocks them: they were blocked for the start (hardware.processes)

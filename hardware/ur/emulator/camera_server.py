@@ -86,9 +86,10 @@ class _Frames:
 
 def _main(cfg_json: str, seed: int, host: str, port: int, fps: float, shared: Any, port_out: Any,
           ready: Any, parent_pid: int) -> None:
-    from hardware.ur.realtime import child_process_signals, make_current_thread_normal
+    from hardware.processes import settle_helper_signals
+    from hardware.ur.realtime import make_current_thread_normal
 
-    child_process_signals()
+    settle_helper_signals()
     make_current_thread_normal()  # the real-time loop of the emulator outranks the renderer
     import cv2
     import numpy as np
